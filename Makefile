@@ -1,0 +1,42 @@
+# Two commands on a fresh machine: `make all`, then `make test`.
+# RAW= and OUT= point the stages elsewhere (defaults raw and processed).
+
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV   := .venv
+PY     := $(VENV)/bin/python
+RAW    ?= raw
+OUT    ?= processed
+KICK   ?= kicks/paper-fig10.toml
+STAMP  := $(VENV)/.installed
+
+.PHONY: all venv demo tables trajectory test benchmark clean
+
+all: tables trajectory
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+# The demo campaign is written only when $(RAW) holds no campaign.toml.
+demo: $(STAMP)
+	$(PY) -m pipeline demo --raw $(RAW) --if-missing
+
+tables: demo
+	$(PY) -m pipeline tables --raw $(RAW) --out $(OUT)
+
+trajectory: tables
+	$(PY) -m pipeline trajectory --tables $(OUT)/tables/coefficients.nc --kick $(KICK) --out $(OUT) --plots
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+benchmark: demo
+	$(PY) benchmarks/bench_tables.py --raw $(RAW)
+	$(PY) benchmarks/bench_trajectory.py --tables $(OUT)/tables/coefficients.nc
+
+clean:
+	rm -rf $(OUT)

@@ -1,0 +1,35 @@
+"""Balance stage: A/D counts -> bridge outputs -> loads -> aerodynamic coefficients.
+
+Pure functions on arrays in SI units; files are read in :mod:`pipeline.io`.
+"""
+
+from .bridge import counts_to_mvv, clipped_sample_count, replace_spikes
+from .loads import LoadSolution, load_products, solve_balance_loads
+from .zero import interpolate_zero
+from .axes import (
+    misalignment_rotation,
+    balance_to_tunnel,
+    moments_to_ball_centre,
+    tunnel_to_wind_loads,
+)
+from .air import air_density, sutherland_viscosity, reynolds_number
+from .statistics import batch_means_standard_error, ratio_mean_and_standard_error
+
+__all__ = [
+    "counts_to_mvv",
+    "clipped_sample_count",
+    "replace_spikes",
+    "LoadSolution",
+    "load_products",
+    "solve_balance_loads",
+    "interpolate_zero",
+    "misalignment_rotation",
+    "balance_to_tunnel",
+    "moments_to_ball_centre",
+    "tunnel_to_wind_loads",
+    "air_density",
+    "sutherland_viscosity",
+    "reynolds_number",
+    "batch_means_standard_error",
+    "ratio_mean_and_standard_error",
+]

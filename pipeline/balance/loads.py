@@ -1,0 +1,110 @@
+"""The AIAA R-091 balance calibration: forward model and its iterative inversion."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+_I, _J = np.triu_indices(6)
+
+
+def load_products(loads):
+    """The 21 second-order terms ``H(F) = F_i F_j`` for i <= j.
+
+    Order ``(0,0) (0,1) ... (0,5) (1,1) (1,2) ... (5,5)`` (raw-format.md).
+
+    Parameters
+    ----------
+    loads : (..., 6) array_like
+        Loads in balance axes. [N, N m]
+
+    Returns
+    -------
+    (..., 21) ndarray [N^2, N^2 m, N^2 m^2]
+    """
+    f = np.asarray(loads, dtype=float)
+    return f[..., _I] * f[..., _J]
+
+
+def calibration_outputs(loads, c1, c2):
+    """Forward model ``r = C1 F + C2 H(F)``: bridge outputs [mV/V] of loads [N, N m]."""
+    f = np.asarray(loads, dtype=float)
+    return f @ np.asarray(c1).T + load_products(f) @ np.asarray(c2).T
+
+
+@dataclass(frozen=True)
+class LoadSolution:
+    """Result of :func:`solve_balance_loads`.
+
+    Attributes
+    ----------
+    loads : (..., 6) ndarray
+        Loads in balance axes, order Fx Fy Fz Mx My Mz. [N, N m]
+    iterations : int
+        Iterations performed (the slowest sample's).
+    converged : (...) ndarray of bool
+        Whether each sample met the tolerance.
+    last_change : float
+        Largest change of any load component in the last iteration. [N, N m]
+    """
+
+    loads: np.ndarray
+    iterations: int
+    converged: np.ndarray
+    last_change: float
+
+
+def solve_balance_loads(outputs_mvv, c1, c2, *, max_iterations=50, tolerance=1e-9):
+    """Invert the AIAA R-091 forward model ``r = C1 F + C2 H(F)``.
+
+    The standard iteration ``F <- C1^-1 (r - C2 H(F))`` from ``F = C1^-1 r``, run on every
+    sample at once until every component of every sample changes by less than
+    ``tolerance``.
+
+    Parameters
+    ----------
+    outputs_mvv : (..., 6) array_like
+        Bridge outputs, electrical zero removed. [mV/V]
+    c1 : (6, 6) array_like
+        Linear sensitivities. [mV/V per N or N m]
+    c2 : (6, 21) array_like
+        Second-order sensitivities. [mV/V per product of loads]
+    max_iterations : int
+        Iterations allowed.
+    tolerance : float
+        Convergence limit on the change of every load component. [N, N m]
+
+    Returns
+    -------
+    LoadSolution
+    """
+    r = np.asarray(outputs_mvv, dtype=float)
+    c1_inv_t = np.linalg.inv(np.asarray(c1, dtype=float)).T
+    # C2 H(F) as the quadratic form F^T T_k F, T_k upper-triangular: two dense matmuls are
+    # several times faster than gathering the 21 products.
+    quad = np.zeros((6, 6, 6))
+    quad[:, _I, _J] = np.asarray(c2, dtype=float)
+    quad_flat = quad.transpose(1, 0, 2).reshape(6, 36)
+
+    def second_order(f):
+        flat = f.reshape(-1, 6)
+        return ((flat @ quad_flat).reshape(-1, 6, 6) @ flat[:, :, None]).reshape(f.shape)
+
+    loads = r @ c1_inv_t
+    converged = np.zeros(r.shape[:-1], dtype=bool)
+    change = np.inf
+    iterations = 0
+    for iterations in range(1, max_iterations + 1):
+        with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported, not warned
+            updated = (r - second_order(loads)) @ c1_inv_t
+        step = np.max(np.abs(updated - loads), axis=-1)
+        loads = updated
+        converged = step < tolerance
+        change = float(np.max(step)) if step.size else 0.0
+        if not np.isfinite(change):
+            converged = np.zeros_like(converged)
+            break
+        if np.all(converged):
+            break
+    return LoadSolution(loads=loads, iterations=iterations, converged=converged, last_change=change)

@@ -1,0 +1,60 @@
+"""Time averages of autocorrelated records and their honest standard errors."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def batch_means_standard_error(records, *, batch_count=20):
+    """Standard error of the mean of an autocorrelated record by non-overlapping batch means.
+
+    The record is cut into ``batch_count`` equal batches (a remainder at the end is
+    dropped); when each batch is much longer than the record's correlation time the batch
+    means are nearly independent, so their scatter gives the error of the overall mean.
+
+    Parameters
+    ----------
+    records : (n,) or (n, k) array_like
+        Samples, one record a column.
+    batch_count : int
+        Number of batches (at least 2).
+
+    Returns
+    -------
+    float or (k,) ndarray
+        Standard error of the mean, in the records' unit.
+    """
+    x = np.asarray(records, dtype=float)
+    n = x.shape[0]
+    if batch_count < 2 or n < batch_count:
+        raise ValueError(f"need at least {batch_count} samples for {batch_count} batches")
+    size = n // batch_count
+    batches = x[: size * batch_count].reshape((batch_count, size) + x.shape[1:]).mean(axis=1)
+    return batches.std(axis=0, ddof=1) / np.sqrt(batch_count)
+
+
+def ratio_mean_and_standard_error(numerator, denominator, *, batch_count=20):
+    """Ratio of means ``mean(a) / mean(b)`` and its standard error.
+
+    Used for coefficients, a load over the dynamic pressure of the same record: the error
+    follows from the linearised record ``z = (a - R b) / mean(b)`` (delta method), so a slow
+    wander of the tunnel speed that moves load and ``q`` together does not inflate it.
+
+    Parameters
+    ----------
+    numerator : (n,) or (n, k) array_like
+        Record ``a``.
+    denominator : (n,) array_like
+        Record ``b`` (same clock), e.g. ``q S``.
+
+    Returns
+    -------
+    ratio, standard_error : float or (k,) ndarray
+    """
+    a = np.asarray(numerator, dtype=float)
+    b = np.asarray(denominator, dtype=float)
+    b_mean = b.mean()
+    ratio = a.mean(axis=0) / b_mean
+    b_col = b if a.ndim == 1 else b[:, None]
+    z = (a - ratio * b_col) / b_mean
+    return ratio, batch_means_standard_error(z, batch_count=batch_count)

@@ -1,0 +1,93 @@
+"""Command line: ``python -m pipeline STAGE ...`` (interfaces.md).
+
+Thin by design: parse arguments, call one stage runner, print one line per failed input,
+map the outcome to an exit status (0 success, 1 some inputs failed but products were
+written, 2 the stage could not run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import PipelineError
+
+EXIT_OK, EXIT_INPUT_FAILED, EXIT_FATAL = 0, 1, 2
+
+#: Files a fresh clone keeps in raw/ that do not make it a campaign.
+_PLACEHOLDERS = {"README.md", ".gitkeep"}
+
+
+def _cmd_demo(args) -> int:
+    from tqdm import tqdm
+
+    from .virtual_tunnel import write_demo_campaign
+
+    raw = Path(args.raw)
+    if (raw / "campaign.toml").exists():
+        if args.if_missing:
+            print(f"{raw}/ holds a campaign (campaign.toml); left untouched", file=sys.stderr)
+            return EXIT_OK
+        print(f"{raw}: already holds a campaign; the demo is written only into an empty folder", file=sys.stderr)
+        return EXIT_FATAL
+    if raw.exists() and any(p.name not in _PLACEHOLDERS for p in raw.iterdir()):
+        print(f"{raw}: not empty but holds no campaign.toml; not writing the demo into it", file=sys.stderr)
+        return EXIT_FATAL
+    print(f"{raw}/ holds no campaign: writing the virtual tunnel's demo campaign there", file=sys.stderr)
+    write_demo_campaign(raw, progress=lambda it, **kw: tqdm(it, disable=None, leave=False, **kw))
+    return EXIT_OK
+
+
+def _cmd_tables(args) -> int:
+    from .stages.tables import run_tables
+
+    report = run_tables(args.raw, args.out, plots=not args.no_plots)
+    return _finish(report)
+
+
+def _finish(report) -> int:
+    for line in report.failures:
+        print(line, file=sys.stderr)
+    figures = ", ".join(f"{k} {v}" for k, v in report.figures.items())
+    print(f"{report.stage}: wrote {len(report.products)} products" + (f" ({figures})" if figures else ""))
+    return EXIT_OK if report.ok else EXIT_INPUT_FAILED
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m pipeline", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"rugby-tunnel-pipeline {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    demo = sub.add_parser("demo", help="write the virtual tunnel's demo campaign")
+    demo.add_argument("--raw", default="raw", help="campaign folder to create (default raw)")
+    demo.add_argument("--if-missing", action="store_true", help="do nothing if the folder already holds a campaign")
+    demo.set_defaults(func=_cmd_demo)
+
+    tables = sub.add_parser("tables", help="balance logs -> runs.nc and the alpha-sigma coefficient table")
+    tables.add_argument("--raw", default="raw", help="campaign folder (default raw)")
+    tables.add_argument("--out", default="processed", help="products folder (default processed)")
+    tables.add_argument("--no-plots", action="store_true", help="write the products only, no QA figures")
+    tables.set_defaults(func=_cmd_tables)
+
+    from .trajectory_cli import add_trajectory_parser
+
+    add_trajectory_parser(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except PipelineError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_FATAL
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

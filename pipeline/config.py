@@ -1,0 +1,252 @@
+"""Configuration in one place: campaign, balance calibration, reduction parameters, kicks.
+
+Every TOML mapping the pipeline reads becomes a frozen dataclass here, validated once.
+The functions take already-parsed mappings (``io`` opens the files) and raise
+:class:`~pipeline.errors.ConfigError` or :class:`~pipeline.errors.RawDataError` with
+one-line reasons.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import ConfigError, RawDataError
+
+CAMPAIGN_FORMAT = "rugby-tunnel-campaign/1"
+CALIBRATION_FORMAT = "rugby-balance-calibration/1"
+BALANCE_LOG_FORMAT = "rugby-balance-log/1"
+
+#: Gas constant of dry air [J/(kg K)] (raw-format.md).
+R_DRY_AIR_J_KG_K = 287.05
+#: Sutherland's law for air: reference viscosity [Pa s], temperature [K], constant [K].
+SUTHERLAND_MU0_PA_S = 1.716e-5
+SUTHERLAND_T0_K = 273.15
+SUTHERLAND_S_K = 110.4
+
+
+# --------------------------------------------------------------------------- helpers
+def _require(mapping: Mapping, key: str, where, kind=None):
+    if key not in mapping:
+        raise RawDataError(where, f"missing key '{key}'")
+    value = mapping[key]
+    if kind is not None and not isinstance(value, kind):
+        raise RawDataError(where, f"key '{key}' has the wrong type ({type(value).__name__})")
+    return value
+
+
+def _positive_float(mapping: Mapping, key: str, where) -> float:
+    value = _require(mapping, key, where, (int, float))
+    if not math.isfinite(value) or value <= 0:
+        raise RawDataError(where, f"'{key}' must be a positive number, got {value!r}")
+    return float(value)
+
+
+def _matrix(mapping: Mapping, key: str, shape: tuple[int, int], where) -> np.ndarray:
+    raw = _require(mapping, key, where, list)
+    try:
+        array = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError):
+        raise RawDataError(where, f"'{key}' is not a numeric matrix") from None
+    if array.shape != shape:
+        raise RawDataError(where, f"'{key}' has shape {array.shape}, expected {shape}")
+    if not np.all(np.isfinite(array)):
+        raise RawDataError(where, f"'{key}' holds non-finite numbers")
+    return array
+
+
+# --------------------------------------------------------------------------- campaign
+@dataclass(frozen=True)
+class ModelConfig:
+    """The full-size ball on the balance (SI units)."""
+
+    name: str
+    length_m: float
+    diameter_m: float
+    reference_area_m2: float
+    reference_length_m: float
+    mass_kg: float
+    inertia_longitudinal_kg_m2: float
+    inertia_transverse_kg_m2: float
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """Pinhole camera, OpenCV convention."""
+
+    width_px: int
+    height_px: int
+    fx_px: float
+    fy_px: float
+    cx_px: float
+    cy_px: float
+    distortion: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+    def matrix(self) -> np.ndarray:
+        """The 3x3 camera matrix K."""
+        return np.array([[self.fx_px, 0.0, self.cx_px], [0.0, self.fy_px, self.cy_px], [0, 0, 1.0]])
+
+
+@dataclass(frozen=True)
+class PspConfig:
+    model_scale: float
+    reference_pressure_pa: float
+    reference_temperature_k: float
+    camera: CameraConfig
+
+
+@dataclass(frozen=True)
+class CampaignConfig:
+    name: str
+    model: ModelConfig
+    test_section: str
+    nozzle_width_m: float
+    nozzle_height_m: float
+    psp: PspConfig | None = None
+
+
+def campaign_from_mapping(doc: Mapping[str, Any], where) -> CampaignConfig:
+    """Validate a parsed ``campaign.toml``."""
+    if doc.get("format") != CAMPAIGN_FORMAT:
+        raise RawDataError(where, f"format is {doc.get('format')!r}, expected {CAMPAIGN_FORMAT!r}")
+    model = _require(doc, "model", where, dict)
+    model_cfg = ModelConfig(
+        name=str(model.get("name", "rugby ball")),
+        length_m=_positive_float(model, "length_m", where),
+        diameter_m=_positive_float(model, "diameter_m", where),
+        reference_area_m2=_positive_float(model, "reference_area_m2", where),
+        reference_length_m=_positive_float(model, "reference_length_m", where),
+        mass_kg=_positive_float(model, "mass_kg", where),
+        inertia_longitudinal_kg_m2=_positive_float(model, "inertia_longitudinal_kg_m2", where),
+        inertia_transverse_kg_m2=_positive_float(model, "inertia_transverse_kg_m2", where),
+    )
+    tunnel = doc.get("tunnel", {})
+    psp_cfg = None
+    if "psp" in doc:
+        psp = _require(doc, "psp", where, dict)
+        cam = _require(psp, "camera", where, dict)
+        distortion = tuple(float(v) for v in cam.get("distortion", [0.0] * 5))
+        psp_cfg = PspConfig(
+            model_scale=_positive_float(psp, "model_scale", where),
+            reference_pressure_pa=_positive_float(psp, "reference_pressure_pa", where),
+            reference_temperature_k=_positive_float(psp, "reference_temperature_k", where),
+            camera=CameraConfig(
+                width_px=int(_positive_float(cam, "width_px", where)),
+                height_px=int(_positive_float(cam, "height_px", where)),
+                fx_px=_positive_float(cam, "fx_px", where),
+                fy_px=_positive_float(cam, "fy_px", where),
+                cx_px=float(_require(cam, "cx_px", where, (int, float))),
+                cy_px=float(_require(cam, "cy_px", where, (int, float))),
+                distortion=distortion,
+            ),
+        )
+    return CampaignConfig(
+        name=str(doc.get("name", "campaign")),
+        model=model_cfg,
+        test_section=str(tunnel.get("test_section", "open-jet")),
+        nozzle_width_m=float(tunnel.get("nozzle_width_m", float("nan"))),
+        nozzle_height_m=float(tunnel.get("nozzle_height_m", float("nan"))),
+        psp=psp_cfg,
+    )
+
+
+# --------------------------------------------------------------------------- balance
+@dataclass(frozen=True)
+class BalanceCalibration:
+    """AIAA R-091 calibration of a six-component balance.
+
+    ``c1`` (6, 6) [mV/V per N or N m], ``c2`` (6, 21) [mV/V per product of loads],
+    ``capacity`` (6,) rated |load| [N, N m], ``model_centre_m`` (3,) balance moment centre
+    to ball centre in tunnel axes [m], ``misalignment_deg`` (roll, pitch, yaw) [deg].
+    """
+
+    channels: tuple[str, ...]
+    loads: tuple[str, ...]
+    c1: np.ndarray
+    c2: np.ndarray
+    capacity: np.ndarray
+    max_iterations: int
+    tolerance: float
+    model_centre_m: np.ndarray
+    misalignment_deg: tuple[float, float, float]
+
+    def __hash__(self):  # arrays are not hashable; identity is enough
+        return id(self)
+
+
+def calibration_from_mapping(doc: Mapping[str, Any], where) -> BalanceCalibration:
+    """Validate a parsed ``balance/calibration.toml``."""
+    if doc.get("format") != CALIBRATION_FORMAT:
+        raise RawDataError(where, f"format is {doc.get('format')!r}, expected {CALIBRATION_FORMAT!r}")
+    channels = tuple(_require(doc, "channels", where, list))
+    loads = tuple(_require(doc, "loads", where, list))
+    if len(channels) != 6 or len(loads) != 6:
+        raise RawDataError(where, "'channels' and 'loads' must name six entries each")
+    if doc.get("output_unit", "mV/V") != "mV/V":
+        raise RawDataError(where, f"output_unit {doc.get('output_unit')!r} is not 'mV/V'")
+    c1 = _matrix(doc, "C1", (6, 6), where)
+    if abs(np.linalg.det(c1)) < 1e-300 or np.linalg.cond(c1) > 1e12:
+        raise RawDataError(where, "C1 is singular")
+    c2 = _matrix(doc, "C2", (6, 21), where)
+    capacity = np.asarray(_require(doc, "capacity", where, list), dtype=float)
+    if capacity.shape != (6,) or np.any(~np.isfinite(capacity)) or np.any(capacity <= 0):
+        raise RawDataError(where, "'capacity' must be six positive numbers")
+    max_iterations = int(doc.get("max_iterations", 50))
+    tolerance = float(doc.get("tolerance", 1e-9))
+    if max_iterations < 1 or not tolerance > 0:
+        raise RawDataError(where, "max_iterations must be >= 1 and tolerance > 0")
+    geometry = doc.get("geometry", {})
+    centre = np.asarray(geometry.get("model_centre_m", [0.0, 0.0, 0.0]), dtype=float)
+    if centre.shape != (3,) or not np.all(np.isfinite(centre)):
+        raise RawDataError(where, "'geometry.model_centre_m' must be three numbers")
+    mis = geometry.get("misalignment_deg", {})
+    try:
+        misalignment = tuple(float(mis.get(k, 0.0)) for k in ("roll", "pitch", "yaw"))
+    except (TypeError, ValueError, AttributeError):
+        raise RawDataError(where, "'geometry.misalignment_deg' must map roll/pitch/yaw to numbers") from None
+    return BalanceCalibration(
+        channels=channels,
+        loads=loads,
+        c1=c1,
+        c2=c2,
+        capacity=capacity,
+        max_iterations=max_iterations,
+        tolerance=tolerance,
+        model_centre_m=centre,
+        misalignment_deg=misalignment,  # type: ignore[arg-type]
+    )
+
+
+@dataclass(frozen=True)
+class ReductionParameters:
+    """Tunable choices of the balance reduction, recorded in every product.
+
+    Attributes
+    ----------
+    spike_threshold : float
+        A sample is a spike when it departs from the cubic prediction of its neighbours by
+        more than this many robust standard deviations (1.4826 MAD) of that departure.
+    spike_window : int
+        Neighbourhood in which only the largest departure may be a spike [samples].
+    batch_count : int
+        Number of batches for the batch-means standard error of a record.
+    attitude_decimals : int
+        Attitudes are grouped onto the table grid after rounding to this many decimals [deg].
+    """
+
+    spike_threshold: float = 8.0
+    spike_window: int = 5
+    batch_count: int = 20
+    attitude_decimals: int = 3
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "spike_threshold": self.spike_threshold,
+            "spike_window": self.spike_window,
+            "batch_count": self.batch_count,
+            "attitude_decimals": self.attitude_decimals,
+        }

@@ -1,0 +1,16 @@
+"""The edges: every function that opens a file lives here."""
+
+from .balance_log import BalanceLog, read_balance_log, read_balance_log_header
+from .campaign import read_campaign, read_calibration, find_balance_logs
+from .netcdf import write_dataset_atomic, read_dataset
+
+__all__ = [
+    "BalanceLog",
+    "read_balance_log",
+    "read_balance_log_header",
+    "read_campaign",
+    "read_calibration",
+    "find_balance_logs",
+    "write_dataset_atomic",
+    "read_dataset",
+]

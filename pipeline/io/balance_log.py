@@ -1,0 +1,221 @@
+"""Reader of ``balance/runs/*.h5`` (format ``rugby-balance-log/1``)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from datetime import datetime, timezone
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ..config import BALANCE_LOG_FORMAT
+from ..errors import RawDataError
+
+KINDS = ("no_load", "wind_off", "wind_on")
+
+
+@dataclass(frozen=True)
+class BalanceLog:
+    """One acquisition of the balance, as read and validated.
+
+    ``counts`` (n, 6) int16 and ``q_pa`` (n,) are ``None`` when only the header was read.
+    ``start_s`` is the first sample's time in seconds since the Unix epoch (UTC).
+    """
+
+    path: Path
+    run_id: str
+    kind: str
+    alpha_deg: float
+    sigma_deg: float
+    start_utc: str
+    start_s: float
+    sample_rate_hz: float
+    adc_bits: int
+    adc_range_v: float
+    gain: np.ndarray
+    excitation_v: float
+    wind_off_run: str | None
+    p_atm_pa: float
+    t_air_k: float
+    speed_nominal_mps: float
+    n_samples: int
+    counts: np.ndarray | None = None
+    q_pa: np.ndarray | None = None
+
+    @property
+    def duration_s(self) -> float:
+        return self.n_samples / self.sample_rate_hz
+
+    @property
+    def mid_time_s(self) -> float:
+        """Epoch time of the middle of the record [s]."""
+        return self.start_s + 0.5 * (self.n_samples - 1) / self.sample_rate_hz
+
+    def __hash__(self):
+        return hash((str(self.path), self.run_id))
+
+
+def _text(value) -> str:
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "replace")
+    if isinstance(value, np.ndarray) and value.shape == ():
+        return _text(value[()])
+    return str(value)
+
+
+def _number(attrs, name, path, *, required=True, default=math.nan) -> float:
+    if name not in attrs:
+        if required:
+            raise RawDataError(path, f"missing attribute '{name}'")
+        return default
+    value = attrs[name]
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise RawDataError(path, f"attribute '{name}' is not a number ({_text(value)!r})") from None
+    if array.size != 1:
+        raise RawDataError(path, f"attribute '{name}' should be one number, has {array.size}")
+    return float(array.reshape(()))
+
+
+def _parse_time(text: str, path) -> float:
+    try:
+        stamp = datetime.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError:
+        raise RawDataError(path, f"start_utc {text!r} is not an ISO 8601 time") from None
+    if stamp.tzinfo is None:
+        stamp = stamp.replace(tzinfo=timezone.utc)
+    return stamp.timestamp()
+
+
+def _header(handle: h5py.File, path: Path) -> BalanceLog:
+    attrs = handle.attrs
+    fmt = _text(attrs.get("format", ""))
+    if fmt != BALANCE_LOG_FORMAT:
+        raise RawDataError(path, f"format attribute is {fmt!r}, expected {BALANCE_LOG_FORMAT!r}")
+    if "run_id" not in attrs:
+        raise RawDataError(path, "missing attribute 'run_id'")
+    run_id = _text(attrs["run_id"]).strip()
+    if not run_id:
+        raise RawDataError(path, "empty run_id")
+    kind = _text(attrs.get("kind", ""))
+    if kind not in KINDS:
+        raise RawDataError(path, f"kind {kind!r} is not one of {', '.join(KINDS)}")
+    wind = kind != "no_load"
+    alpha = _number(attrs, "alpha_deg", path, required=wind)
+    sigma = _number(attrs, "sigma_deg", path, required=wind)
+    if wind:
+        if not (math.isfinite(alpha) and 0.0 <= alpha <= 90.0):
+            raise RawDataError(path, f"alpha_deg {alpha!r} is outside [0, 90]")
+        if not math.isfinite(sigma) or not -360.0 <= sigma <= 720.0:
+            raise RawDataError(path, f"sigma_deg {sigma!r} is not a lace angle")
+        sigma = sigma % 360.0
+    if "start_utc" not in attrs:
+        raise RawDataError(path, "missing attribute 'start_utc'")
+    start_utc = _text(attrs["start_utc"])
+    start_s = _parse_time(start_utc, path)
+    rate = _number(attrs, "sample_rate_hz", path)
+    if not (math.isfinite(rate) and rate > 0):
+        raise RawDataError(path, f"sample_rate_hz {rate!r} is not a positive rate")
+    bits = _number(attrs, "adc_bits", path)
+    if bits != 16:
+        raise RawDataError(path, f"adc_bits {bits!r}: int16 counts need a 16-bit converter")
+    adc_range = _number(attrs, "adc_range_v", path)
+    excitation = _number(attrs, "excitation_v", path)
+    if "gain" not in attrs:
+        raise RawDataError(path, "missing attribute 'gain'")
+    try:
+        gain = np.broadcast_to(np.asarray(attrs["gain"], dtype=float).ravel(), (6,)).copy()
+    except (TypeError, ValueError):
+        raise RawDataError(path, "attribute 'gain' must be one number or six") from None
+    for name, value in (("adc_range_v", adc_range), ("excitation_v", excitation)):
+        if not (math.isfinite(value) and value > 0):
+            raise RawDataError(path, f"{name} {value!r} is not positive")
+    if not np.all(np.isfinite(gain) & (gain > 0)):
+        raise RawDataError(path, "gain must be positive")
+    p_atm = _number(attrs, "p_atm_pa", path, required=kind != "no_load")
+    t_air = _number(attrs, "t_air_k", path, required=kind != "no_load")
+    if kind != "no_load":
+        if not (50e3 <= p_atm <= 120e3):
+            raise RawDataError(path, f"p_atm_pa {p_atm!r} is not a barometric pressure")
+        if not (200.0 <= t_air <= 350.0):
+            raise RawDataError(path, f"t_air_k {t_air!r} is not an air temperature")
+    wind_off_run = None
+    if kind == "wind_on":
+        if "wind_off_run" not in attrs:
+            raise RawDataError(path, "wind_on run without a 'wind_off_run' attribute")
+        wind_off_run = _text(attrs["wind_off_run"]).strip()
+    for name in ("counts", "q_pa"):
+        if name not in handle or not isinstance(handle[name], h5py.Dataset):
+            raise RawDataError(path, f"missing dataset '{name}'")
+    counts_ds, q_ds = handle["counts"], handle["q_pa"]
+    if counts_ds.dtype != np.int16:
+        raise RawDataError(path, f"counts dtype is {counts_ds.dtype}, expected int16")
+    if counts_ds.ndim != 2 or counts_ds.shape[1] != 6:
+        raise RawDataError(path, f"counts has shape {counts_ds.shape}, expected (n, 6)")
+    n = counts_ds.shape[0]
+    if q_ds.shape != (n,):
+        raise RawDataError(path, f"q_pa has shape {q_ds.shape}, expected ({n},)")
+    if not np.issubdtype(q_ds.dtype, np.floating):
+        raise RawDataError(path, f"q_pa dtype is {q_ds.dtype}, expected float")
+    if n < 100:
+        raise RawDataError(path, f"only {n} samples")
+    return BalanceLog(
+        path=path,
+        run_id=run_id,
+        kind=kind,
+        alpha_deg=alpha,
+        sigma_deg=sigma,
+        start_utc=start_utc,
+        start_s=start_s,
+        sample_rate_hz=rate,
+        adc_bits=int(bits),
+        adc_range_v=adc_range,
+        gain=gain,
+        excitation_v=excitation,
+        wind_off_run=wind_off_run,
+        p_atm_pa=p_atm,
+        t_air_k=t_air,
+        speed_nominal_mps=_number(attrs, "speed_nominal_mps", path, required=False),
+        n_samples=n,
+    )
+
+
+def _open(path: Path) -> h5py.File:
+    try:
+        return h5py.File(path, "r")
+    except (OSError, ValueError) as exc:
+        reason = "not a readable HDF5 file"
+        if path.stat().st_size == 0:
+            reason = "empty file"
+        raise RawDataError(path, f"{reason} ({type(exc).__name__})") from None
+
+
+def read_balance_log_header(path) -> BalanceLog:
+    """Read and validate a log's attributes and dataset shapes, not its samples."""
+    path = Path(path)
+    with _open(path) as handle:
+        return _header(handle, path)
+
+
+def read_balance_log(path) -> BalanceLog:
+    """Read and validate one balance log, samples included.
+
+    Raises
+    ------
+    RawDataError
+        The file is unreadable, truncated, or breaks ``raw-format.md``.
+    """
+    path = Path(path)
+    with _open(path) as handle:
+        header = _header(handle, path)
+        try:
+            counts = handle["counts"][...]
+            q_pa = handle["q_pa"][...].astype(float)
+        except (OSError, ValueError, KeyError) as exc:
+            raise RawDataError(path, f"samples cannot be read, file truncated? ({type(exc).__name__})") from None
+    if not np.all(np.isfinite(q_pa)):
+        raise RawDataError(path, "q_pa holds non-finite samples")
+    return replace(header, counts=counts, q_pa=q_pa)

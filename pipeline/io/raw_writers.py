@@ -1,0 +1,99 @@
+"""Writers of the raw formats, used only by the virtual tunnel (the demo) and tests.
+
+A lab campaign is never written to; these functions create new files.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Mapping
+
+import h5py
+import numpy as np
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
+    raise TypeError(f"cannot write {type(value).__name__} to TOML")
+
+
+def dumps_toml(document: Mapping[str, Any], *, inline: tuple[str, ...] = ()) -> str:
+    """Serialise a mapping of scalars, lists and tables (one level of nesting, arrays of
+    tables) to TOML. Keys named in ``inline`` are written as inline tables."""
+    lines: list[str] = []
+    tables, arrays = [], []
+    for key, value in document.items():
+        if isinstance(value, Mapping) and key not in inline:
+            tables.append((key, value))
+        elif isinstance(value, list) and value and all(isinstance(v, Mapping) for v in value):
+            arrays.append((key, value))
+        else:
+            lines.append(f"{key} = {_toml_value(value)}")
+
+    def emit_table(prefix: str, table: Mapping):
+        lines.append("")
+        lines.append(f"[{prefix}]")
+        sub = []
+        for k, v in table.items():
+            if isinstance(v, Mapping) and k not in inline:
+                sub.append((k, v))
+            else:
+                lines.append(f"{k} = {_toml_value(v)}")
+        for k, v in sub:
+            emit_table(f"{prefix}.{k}", v)
+
+    for key, table in tables:
+        emit_table(key, table)
+    for key, items in arrays:
+        for item in items:
+            lines.append("")
+            lines.append(f"[[{key}]]")
+            for k, v in item.items():
+                lines.append(f"{k} = {_toml_value(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def write_toml(path, document: Mapping[str, Any], *, inline: tuple[str, ...] = ()) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(dumps_toml(document, inline=inline))
+    return path
+
+
+def write_balance_log(path, counts, q_pa, attrs: Mapping[str, Any]) -> Path:
+    """Write one ``rugby-balance-log/1`` HDF5 file.
+
+    Parameters
+    ----------
+    counts : (n, 6) int16 array_like
+    q_pa : (n,) float array_like
+    attrs : mapping
+        Root attributes (``format``, ``run_id``, ``kind``, ...).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with h5py.File(path, "w", track_order=True) as handle:
+        handle.create_dataset("counts", data=np.asarray(counts, dtype=np.int16))
+        handle.create_dataset("q_pa", data=np.asarray(q_pa, dtype=np.float32))
+        for key, value in attrs.items():
+            handle.attrs[key] = value
+    return path

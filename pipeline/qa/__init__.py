@@ -1,0 +1,1 @@
+"""QA figures: functions that take results (Datasets) and return matplotlib Figures."""

@@ -1,0 +1,125 @@
+"""The contract between the balance and trajectory stages: the alpha-sigma table.
+
+:func:`build_coefficient_table` turns per-run results into the gridded table of
+``interfaces.md``; :func:`validate_coefficient_table` is what a reader checks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .balance.products import COEFFICIENT_LONG_NAMES
+from .balance.reduce import COEFFICIENT_NAMES, FLAG_REJECTED
+
+TABLE_VARIABLES = COEFFICIENT_NAMES
+
+
+def build_coefficient_table(runs: xr.Dataset, *, reference_area_m2, reference_length_m, diameter_m, decimals=3) -> xr.Dataset:
+    """Grid the valid runs onto the ``(alpha, sigma)`` table.
+
+    The grid is every attitude that was acquired (rejected runs included, so a rejected
+    attitude appears as NaN, never filled). Repeats at one attitude are combined by their
+    inverse-variance weighted mean.
+
+    Parameters
+    ----------
+    runs : xarray.Dataset
+        The per-run product (:func:`pipeline.balance.products.runs_dataset`).
+    reference_area_m2, reference_length_m, diameter_m : float
+        ``S``, ``l`` and the Reynolds-number length. [m^2, m, m]
+    decimals : int
+        Attitudes are rounded to this many decimals [deg] before gridding.
+    """
+    alpha = np.round(runs["alpha"].values.astype(float), decimals)
+    sigma = np.round(runs["sigma"].values.astype(float), decimals) % 360.0
+    valid = (runs["flags"].values.astype(int) & FLAG_REJECTED) == 0
+    alpha_grid = np.unique(alpha)
+    sigma_grid = np.unique(sigma)
+    ia = np.searchsorted(alpha_grid, alpha)
+    js = np.searchsorted(sigma_grid, sigma)
+    shape = (alpha_grid.size, sigma_grid.size)
+    ds = xr.Dataset(
+        coords={
+            "alpha": ("alpha", alpha_grid, {"long_name": "angle of attack", "units": "degree"}),
+            "sigma": ("sigma", sigma_grid, {"long_name": "lace angle", "units": "degree"}),
+        }
+    )
+    count = np.zeros(shape, dtype=np.int32)
+    np.add.at(count, (ia[valid], js[valid]), 1)
+    for name in COEFFICIENT_NAMES + ("reynolds_number",):
+        values = runs[name].values.astype(float)
+        if name == "reynolds_number":
+            weights = np.ones_like(values)
+        else:
+            se = runs[f"{name}_std_error"].values.astype(float)
+            weights = 1.0 / np.maximum(se, 1e-12) ** 2
+        ok = valid & np.isfinite(values) & np.isfinite(weights)
+        wsum = np.zeros(shape)
+        vsum = np.zeros(shape)
+        np.add.at(wsum, (ia[ok], js[ok]), weights[ok])
+        np.add.at(vsum, (ia[ok], js[ok]), weights[ok] * values[ok])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(wsum > 0, vsum / wsum, np.nan)
+        if name == "reynolds_number":
+            ds[name] = (("alpha", "sigma"), mean, {"long_name": "Reynolds number based on the ball diameter", "units": "1"})
+            continue
+        with np.errstate(divide="ignore"):
+            se_mean = np.where(wsum > 0, 1.0 / np.sqrt(wsum), np.nan)
+        ds[name] = (
+            ("alpha", "sigma"),
+            mean,
+            {"long_name": COEFFICIENT_LONG_NAMES[name], "units": "1", "ancillary_variables": f"{name}_std_error"},
+        )
+        ds[f"{name}_std_error"] = (
+            ("alpha", "sigma"),
+            se_mean,
+            {"long_name": f"standard error of the mean {COEFFICIENT_LONG_NAMES[name]}", "units": "1"},
+        )
+    ds["run_count"] = (("alpha", "sigma"), count, {"long_name": "valid wind-on runs averaged", "units": "1"})
+    ds.attrs.update(
+        {
+            "reference_area_m2": float(reference_area_m2),
+            "reference_length_m": float(reference_length_m),
+            "diameter_m": float(diameter_m),
+            "symmetry_note": (
+                "measured for alpha in [0, 90]; for alpha > 90 read at (180 - alpha, -sigma) with "
+                "CL, CY, CM sign-reversed (conventions.md); never forced symmetric"
+            ),
+            "moment_reference": "ball centre",
+        }
+    )
+    return ds
+
+
+def validate_coefficient_table(ds: xr.Dataset) -> list[str]:
+    """Problems that make a table unusable by the trajectory stage (empty list: fine)."""
+    problems = []
+    for name in ("alpha", "sigma"):
+        if name not in ds.coords:
+            problems.append(f"coordinate '{name}' is missing")
+    for name in TABLE_VARIABLES:
+        if name not in ds.data_vars:
+            problems.append(f"variable '{name}' is missing")
+        elif ds[name].dims != ("alpha", "sigma"):
+            problems.append(f"variable '{name}' has dimensions {ds[name].dims}, expected ('alpha', 'sigma')")
+    if problems:
+        return problems
+    alpha, sigma = ds["alpha"].values.astype(float), ds["sigma"].values.astype(float)
+    if alpha.size < 2 or np.any(np.diff(alpha) <= 0):
+        problems.append("alpha is not strictly ascending (at least two values)")
+    elif alpha[0] < 0 or alpha[-1] > 90:
+        problems.append("alpha leaves [0, 90]")
+    if sigma.size < 2 or np.any(np.diff(sigma) <= 0):
+        problems.append("sigma is not strictly ascending (at least two values)")
+    elif sigma[0] < 0 or sigma[-1] >= 360:
+        problems.append("sigma leaves [0, 360)")
+    for key in ("reference_area_m2", "reference_length_m"):
+        value = ds.attrs.get(key)
+        try:
+            ok = float(value) > 0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            problems.append(f"attribute '{key}' is missing or not positive")
+    return problems

@@ -1,0 +1,37 @@
+"""Shared fixtures: a small virtual-tunnel campaign, written once per session."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from pipeline.virtual_tunnel import BalanceDemoSettings, write_demo_campaign
+
+#: Small but complete: four alphas of Fig. 2, sigma by 30 deg, 8-s wind-on records.
+SMALL_BALANCE = BalanceDemoSettings(
+    alpha_deg=(0.0, 30.0, 60.0, 90.0),
+    sigma_deg=tuple(float(s) for s in range(0, 360, 30)),
+    wind_on_s=8.0,
+    wind_off_s=3.0,
+    no_load_s=3.0,
+    settle_s=10.0,
+    seed=20261214,
+)
+
+
+@pytest.fixture(scope="session")
+def small_campaign(tmp_path_factory) -> Path:
+    """A read-only-by-convention demo campaign; copy it before breaking it."""
+    raw = tmp_path_factory.mktemp("small_campaign") / "raw"
+    write_demo_campaign(raw, SMALL_BALANCE)
+    return raw
+
+
+@pytest.fixture
+def campaign_copy(small_campaign, tmp_path) -> Path:
+    """A private copy of the small campaign that a test may damage."""
+    raw = tmp_path / "raw"
+    shutil.copytree(small_campaign, raw)
+    return raw
