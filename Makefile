@@ -29,7 +29,7 @@ tables: demo
 	$(PY) -m pipeline tables --raw $(RAW) --out $(OUT)
 
 trajectory: tables
-	$(PY) -m pipeline trajectory --tables $(OUT)/tables/coefficients.nc --kick $(KICK) --out $(OUT) --plots
+	$(PY) -m pipeline trajectory --tables $(OUT)/tables/coefficients.nc --kick $(KICK) --out $(OUT) --plots --sweep
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -47,6 +47,13 @@ def _cmd_tables(args) -> int:
     return _finish(report)
 
 
+def _cmd_trajectory(args) -> int:
+    from .stages.trajectory import run_trajectory
+
+    report = run_trajectory(args.tables, args.kick, args.out, plots=args.plots, sweep=args.sweep, workers=args.workers)
+    return _finish(report)
+
+
 def _finish(report) -> int:
     for line in report.failures:
         print(line, file=sys.stderr)
@@ -71,9 +78,14 @@ def build_parser() -> argparse.ArgumentParser:
     tables.add_argument("--no-plots", action="store_true", help="write the products only, no QA figures")
     tables.set_defaults(func=_cmd_tables)
 
-    from .trajectory_cli import add_trajectory_parser
-
-    add_trajectory_parser(sub)
+    traj = sub.add_parser("trajectory", help="a kick file and the coefficient table -> a six-degree-of-freedom flight")
+    traj.add_argument("--tables", default="processed/tables/coefficients.nc", help="coefficient table (NetCDF)")
+    traj.add_argument("--kick", default="kicks/paper-fig10.toml", help="kick file (TOML)")
+    traj.add_argument("--out", default="processed", help="products folder (default processed)")
+    traj.add_argument("--plots", action="store_true", help="also write the flight figures to OUT/qa")
+    traj.add_argument("--sweep", action="store_true", help="also run the spin-rate x roll-angle sweep")
+    traj.add_argument("--workers", type=int, default=None, help="processes for the sweep (default: all cores)")
+    traj.set_defaults(func=_cmd_trajectory)
     return parser
 
 

@@ -250,3 +250,138 @@ class ReductionParameters:
             "batch_count": self.batch_count,
             "attitude_decimals": self.attitude_decimals,
         }
+
+
+# --------------------------------------------------------------------------- kicks
+@dataclass(frozen=True)
+class KickInitial:
+    position_m: tuple[float, float, float] = (50.0, 35.0, -0.5)
+    speed_mps: float = 25.0
+    elevation_deg: float = 70.0
+    azimuth_deg: float = 0.0
+    spin_rev_s: float = 0.5
+    spin_elevation_deg: float = 80.0
+    spin_azimuth_deg: float = 0.0
+    yaw_deg: float = 0.0
+    pitch_deg: float = 70.0
+    roll_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class BallProperties:
+    mass_kg: float = 0.42
+    inertia_longitudinal_kg_m2: float = 0.0026
+    inertia_transverse_kg_m2: float = 0.0033
+
+
+@dataclass(frozen=True)
+class AirProperties:
+    density_kg_m3: float = 1.205
+    gravity_mps2: float = 9.80665
+    wind_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Integrator settings (an extension of the kick file: ``[simulation]``)."""
+
+    max_time_s: float = 30.0
+    method: str = "RK45"
+    rtol: float = 1e-6
+    atol: float = 1e-6
+    output_rate_hz: float = 200.0
+    side_force: bool = True
+
+
+@dataclass(frozen=True)
+class KickConfig:
+    """A punted kick (interfaces.md); every default is the paper's Fig. 10 example."""
+
+    name: str = "paper-fig10"
+    initial: KickInitial = KickInitial()
+    ball: BallProperties = BallProperties()
+    air: AirProperties = AirProperties()
+    simulation: SimulationSettings = SimulationSettings()
+
+
+#: Allowed range of every numeric kick key (inclusive), for a one-line error outside it.
+_KICK_RANGES = {
+    "speed_mps": (0.0, 80.0),
+    "elevation_deg": (-90.0, 90.0),
+    "azimuth_deg": (-360.0, 360.0),
+    "spin_rev_s": (0.0, 50.0),
+    "spin_elevation_deg": (-90.0, 90.0),
+    "spin_azimuth_deg": (-360.0, 360.0),
+    "yaw_deg": (-360.0, 360.0),
+    "pitch_deg": (-90.0, 90.0),
+    "roll_deg": (-360.0, 360.0),
+    "mass_kg": (1e-3, 10.0),
+    "inertia_longitudinal_kg_m2": (1e-6, 1.0),
+    "inertia_transverse_kg_m2": (1e-6, 1.0),
+    "density_kg_m3": (0.0, 5.0),
+    "gravity_mps2": (0.0, 30.0),
+    "max_time_s": (0.01, 600.0),
+    "rtol": (1e-14, 1e-2),
+    "atol": (1e-14, 1e-2),
+    "output_rate_hz": (1.0, 10000.0),
+}
+
+
+_KICK_CHOICES = {"method": ("RK45", "DOP853", "Radau", "LSODA")}
+
+
+def _section(cls, mapping: Mapping, section: str, where):
+    if not isinstance(mapping, Mapping):
+        raise ConfigError(where, f"[{section}] must be a table")
+    defaults = cls()
+    values = {}
+    known = {f for f in cls.__dataclass_fields__}
+    for key, value in mapping.items():
+        if key not in known:
+            raise ConfigError(where, f"unknown key '{key}' in [{section}] (known: {', '.join(sorted(known))})")
+        default = getattr(defaults, key)
+        if isinstance(default, str):
+            if value not in _KICK_CHOICES.get(key, ()):
+                raise ConfigError(where, f"'{section}.{key}' must be one of {', '.join(_KICK_CHOICES[key])}")
+            values[key] = value
+        elif isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ConfigError(where, f"'{section}.{key}' must be true or false")
+            values[key] = value
+        elif isinstance(default, tuple):
+            if not isinstance(value, list) or len(value) != len(default):
+                raise ConfigError(where, f"'{section}.{key}' must be a list of {len(default)} numbers")
+            try:
+                vec = tuple(float(v) for v in value)
+            except (TypeError, ValueError):
+                raise ConfigError(where, f"'{section}.{key}' must be a list of numbers") from None
+            if not all(math.isfinite(v) for v in vec):
+                raise ConfigError(where, f"'{section}.{key}' holds a non-finite number")
+            values[key] = vec
+        else:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(where, f"'{section}.{key}' must be a number")
+            value = float(value)
+            if not math.isfinite(value):
+                raise ConfigError(where, f"'{section}.{key}' is not finite")
+            low, high = _KICK_RANGES.get(key, (-math.inf, math.inf))
+            if not low <= value <= high:
+                raise ConfigError(where, f"'{section}.{key}' = {value:g} is outside [{low:g}, {high:g}]")
+            values[key] = value
+    return cls(**{**{f: getattr(defaults, f) for f in known}, **values})
+
+
+def kick_from_mapping(doc: Mapping[str, Any], where=None) -> KickConfig:
+    """Validate a parsed kick file; missing keys take the paper's Fig. 10 values."""
+    sections = {"initial": KickInitial, "ball": BallProperties, "air": AirProperties, "simulation": SimulationSettings}
+    for key in doc:
+        if key != "name" and key not in sections:
+            raise ConfigError(where, f"unknown key '{key}' (known: name, {', '.join(sections)})")
+    name = doc.get("name", KickConfig.name)
+    if not isinstance(name, str) or not name or any(c in name for c in "/\\") or name.startswith("."):
+        raise ConfigError(where, "'name' must be a plain file name")
+    parts = {key: _section(cls, doc.get(key, {}), key, where) for key, cls in sections.items()}
+    ball = parts["ball"]
+    if ball.inertia_longitudinal_kg_m2 > 2 * ball.inertia_transverse_kg_m2:
+        raise ConfigError(where, "inertias violate the triangle inequality (I_L > 2 I_T)")
+    return KickConfig(name=name, **parts)

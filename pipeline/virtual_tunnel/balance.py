@@ -218,7 +218,8 @@ def synthesize_record(
             wander += rng.uniform(0.0006, 0.0015) * np.sin(2 * np.pi * t / period + rng.uniform(0, 2 * np.pi))
         q_mean = q_nominal_pa * (1.0 + rng.normal(0.0, 0.002))
         q_true = q_mean * (1.0 + wander)
-        turbulence = _lowpass_noise(rng, n, fs, 0.02, 0.006)  # u'/U
+        # u'/U: open-jet unsteadiness with a long integral time, the main error of a mean.
+        turbulence = _lowpass_noise(rng, n, fs, 0.15, 0.004)
         mean_unit = aerodynamic_loads_tunnel(alpha_deg, sigma_deg, 1.0)
         loads += mean_unit[None, :] * (q_true * (1.0 + 2.0 * turbulence))[:, None]
         qs = q_mean * REFERENCE_AREA_M2

@@ -1,0 +1,163 @@
+"""The trajectory stage: a table and a kick file -> ``trajectory/<name>.nc`` and ``.json``."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+from tqdm import tqdm
+
+from ..config import KickConfig
+from ..errors import ProductError
+from ..io.figures import save_figure
+from ..io.kick import read_kick, write_json_atomic, write_text_atomic
+from ..io.netcdf import read_dataset, write_dataset_atomic
+from ..provenance import file_sha256, provenance_attrs
+from ..tables import validate_coefficient_table
+from ..trajectory.aerodynamics import CoefficientLookup
+from ..trajectory.batch import simulate_batch, spin_sweep_kicks
+from ..trajectory.flight import flight_dataset, flight_summary, simulate_flight
+from .report import StageReport
+
+#: The sweep of the paper's claim (Sect. 5): spin rate x initial roll angle.
+SWEEP_SPINS_REV_S = (0.1, 0.15, 0.25, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 5.0)
+SWEEP_ROLLS_DEG = tuple(float(r) for r in range(0, 360, 30))
+
+
+def load_lookup(path, *, side_force=True) -> tuple[CoefficientLookup, xr.Dataset]:
+    """Read a coefficient table and turn it into the flight's lookup, or say why not."""
+    path = Path(path)
+    table = read_dataset(path)
+    problems = validate_coefficient_table(table)
+    if problems:
+        raise ProductError(path, "; ".join(problems))
+    alpha = table["alpha"].values
+    if alpha[0] != 0.0 or alpha[-1] != 90.0:
+        raise ProductError(path, f"alpha spans {alpha[0]:g} to {alpha[-1]:g} deg; a flight needs 0 to 90")
+    for name in ("CD", "CL", "CY", "CM"):
+        missing = int(np.count_nonzero(~np.isfinite(table[name].values)))
+        if missing:
+            raise ProductError(path, f"{name} has {missing} missing (NaN) grid points; a flight needs a complete table")
+    return CoefficientLookup.from_table(table, side_force=side_force), table
+
+
+def _flight_product(kick, lookup, hashes, label):
+    result = simulate_flight(kick, lookup)
+    ds = flight_dataset(result, lookup)
+    ds.attrs.update(provenance_attrs("trajectory", hashes, {"kick": dataclasses.asdict(kick), "variant": label}))
+    return result, ds
+
+
+def run_spin_sweep(
+    kick: KickConfig,
+    lookup: CoefficientLookup,
+    lookup_without_side_force: CoefficientLookup,
+    *,
+    workers=None,
+    spins=SWEEP_SPINS_REV_S,
+    rolls=SWEEP_ROLLS_DEG,
+):
+    """Lateral deviation, range and hang time over spin rate x roll angle (Dataset).
+
+    Every kick is flown twice, with the table as measured and with C_Y set to zero; the
+    difference is the seam side force's own share of the lateral deviation.
+    """
+    kicks, _ = spin_sweep_kicks(kick, spins, rolls)
+    shape = (len(spins), len(rolls))
+
+    def fly(table_lookup, label):
+        progress = lambda it, total=None: tqdm(it, total=total or len(kicks), disable=None, file=sys.stderr, leave=False, desc=label)  # noqa: E731
+        return simulate_batch(kicks, table_lookup, workers=workers, progress=progress)
+
+    summaries = fly(lookup, "spin sweep")
+    without = fly(lookup_without_side_force, "spin sweep, C_Y = 0")
+
+    def field(key, runs=summaries):
+        return np.array([s.get(key, np.nan) for s in runs], dtype=float).reshape(shape)
+
+    ds = xr.Dataset(
+        coords={
+            "spin_rate": ("spin_rate", np.asarray(spins, dtype=float), {"long_name": "initial spin rate", "units": "s-1", "comment": "revolutions per second"}),
+            "roll": ("roll", np.asarray(rolls, dtype=float), {"long_name": "initial roll angle Phi0", "units": "degree"}),
+        }
+    )
+    ds["lateral_deviation"] = (("spin_rate", "roll"), field("lateral_deviation_m"), {"long_name": "Y_E change from the kick point at landing", "units": "m"})
+    ds["range"] = (("spin_rate", "roll"), field("range_m"), {"long_name": "X_E change from the kick point at landing", "units": "m"})
+    ds["hang_time"] = (("spin_rate", "roll"), field("hang_time_s"), {"long_name": "time until the ball centre returns to Z_E = 0", "units": "s"})
+    ds["max_height"] = (("spin_rate", "roll"), field("max_height_m"), {"long_name": "largest height of the ball centre", "units": "m"})
+    ds["lateral_deviation_without_side_force"] = (
+        ("spin_rate", "roll"),
+        field("lateral_deviation_m", without),
+        {"long_name": "Y_E change at landing with C_Y set to zero", "units": "m"},
+    )
+    ds["seam_lateral_deviation"] = (
+        ("spin_rate", "roll"),
+        ds["lateral_deviation"].values - ds["lateral_deviation_without_side_force"].values,
+        {"long_name": "share of the lateral deviation due to the seam side force", "units": "m"},
+    )
+    ds["lateral_deviation_std"] = (
+        "spin_rate",
+        np.nanstd(ds["lateral_deviation"].values, axis=1),
+        {"long_name": "standard deviation over roll of the lateral deviation", "units": "m"},
+    )
+    return ds
+
+
+def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, workers=None) -> StageReport:
+    """Simulate one kick from a table; optionally the plots and the spin sweep."""
+    out_dir = Path(out_dir)
+    report = StageReport("trajectory")
+    kick = read_kick(kick_path)
+    lookup, table = load_lookup(tables)
+    no_cy_lookup = CoefficientLookup.from_table(table, side_force=False)
+    hashes = {"tables": file_sha256(tables), "kick": file_sha256(kick_path)}
+    result, ds = _flight_product(kick, lookup, hashes, "tables as measured")
+    folder = out_dir / "trajectory"
+    report.products.append(write_dataset_atomic(ds, folder / f"{kick.name}.nc"))
+    summary = flight_summary(result)
+    report.products.append(write_json_atomic(summary, folder / f"{kick.name}.json"))
+    report.figures.update({"hang_time_s": summary["hang_time_s"], "max_height_m": summary["max_height_m"], "lateral_deviation_m": summary["lateral_deviation_m"]})
+    if plots:
+        from ..qa import trajectory as figs
+
+        _, no_cy = _flight_product(kick, no_cy_lookup, hashes, "C_Y set to zero")
+        qa = out_dir / "qa"
+        report.products.append(save_figure(figs.side_and_top_views(ds, no_cy), qa / f"trajectory_{kick.name}_views.png"))
+        report.products.append(save_figure(figs.three_d_view(ds), qa / f"trajectory_{kick.name}_3d.png"))
+        report.products.append(save_figure(figs.angles_against_time(ds), qa / f"trajectory_{kick.name}_angles.png"))
+    if sweep:
+        sweep_ds = run_spin_sweep(kick, lookup, no_cy_lookup, workers=workers)
+        sweep_ds.attrs.update(
+            {
+                "Conventions": "CF-1.8",
+                "title": f"Spin-rate and roll-angle sweep about kick '{kick.name}'",
+                "institution": "rugby-tunnel-pipeline user",
+                "source": "six-degree-of-freedom flights from the alpha-sigma table",
+                "references": "paper Sect. 5: slowly spinning kicks fluctuate from side to side",
+                **provenance_attrs("trajectory", hashes, {"spins_rev_s": list(SWEEP_SPINS_REV_S), "rolls_deg": list(SWEEP_ROLLS_DEG)}),
+            }
+        )
+        report.products.append(write_dataset_atomic(sweep_ds, folder / "spin_sweep.nc"))
+        report.products.append(_write_sweep_csv(sweep_ds, folder / "spin_sweep.csv"))
+        if plots:
+            from ..qa.trajectory import spin_sweep_figure
+
+            report.products.append(save_figure(spin_sweep_figure(sweep_ds), out_dir / "qa" / "trajectory_spin_sweep.png"))
+    return report
+
+
+def _write_sweep_csv(sweep: xr.Dataset, path: Path) -> Path:
+    lateral = sweep["lateral_deviation"].values
+    seam = sweep["seam_lateral_deviation"].values
+    lines = ["spin_rev_s,lateral_mean_m,lateral_std_over_roll_m,lateral_min_m,lateral_max_m,seam_share_rms_m,seam_share_max_abs_m,hang_time_mean_s"]
+    for k, spin in enumerate(sweep["spin_rate"].values):
+        row = lateral[k]
+        lines.append(
+            f"{spin:g},{np.nanmean(row):.3f},{np.nanstd(row):.3f},{np.nanmin(row):.3f},{np.nanmax(row):.3f},"
+            f"{np.sqrt(np.nanmean(seam[k] ** 2)):.3f},{np.nanmax(np.abs(seam[k])):.3f},"
+            f"{np.nanmean(sweep['hang_time'].values[k]):.3f}"
+        )
+    return write_text_atomic("\n".join(lines) + "\n", path)

@@ -1,0 +1,107 @@
+"""The trajectory command: products, the demo figures, and one-line errors for bad input."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from pipeline.cli import main
+
+KICK = Path(__file__).resolve().parents[2] / "kicks" / "paper-fig10.toml"
+
+
+@pytest.fixture(scope="module")
+def demo_table(small_campaign, tmp_path_factory):
+    out = tmp_path_factory.mktemp("traj_tables")
+    assert main(["tables", "--raw", str(small_campaign), "--out", str(out), "--no-plots"]) == 0
+    return out / "tables" / "coefficients.nc"
+
+
+@pytest.mark.slow
+def test_fig10_end_to_end_from_the_tables_stage(demo_table, tmp_path):
+    # Issue 3: hang time 4.2 +- 0.1 s and max height 21.2 +- 0.4 m from the measured table.
+    assert main(["trajectory", "--tables", str(demo_table), "--kick", str(KICK), "--out", str(tmp_path), "--plots"]) == 0
+    summary = json.loads((tmp_path / "trajectory" / "paper-fig10.json").read_text())
+    assert summary["hang_time_s"] == pytest.approx(4.2, abs=0.1)
+    assert summary["max_height_m"] == pytest.approx(21.2, abs=0.4)
+    assert set(summary) >= {"name", "hang_time_s", "max_height_m", "landing_position_m", "range_m", "lateral_deviation_m"}
+    ds = xr.open_dataset(tmp_path / "trajectory" / "paper-fig10.nc")
+    for name in ("position", "velocity", "quaternion", "angular_velocity", "alpha", "sigma", "aerodynamic_force", "CY"):
+        assert name in ds
+    assert ds["t"].values[-1] == pytest.approx(summary["hang_time_s"], abs=1e-4)
+    assert ds["height"].values[-1] == pytest.approx(0.0, abs=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(ds["quaternion"].values, axis=1), 1.0, atol=1e-12)
+    for name in ("views", "3d", "angles"):
+        assert (tmp_path / "qa" / f"trajectory_paper-fig10_{name}.png").stat().st_size > 10_000
+
+
+def test_bare_call_writes_products_only(demo_table, tmp_path):
+    assert main(["trajectory", "--tables", str(demo_table), "--kick", str(KICK), "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in (tmp_path / "trajectory").iterdir()) == ["paper-fig10.json", "paper-fig10.nc"]
+    assert not (tmp_path / "qa").exists()
+
+
+def test_trajectory_product_is_cf_compliant(demo_table, tmp_path):
+    from compliance_checker.runner import CheckSuite, ComplianceChecker
+
+    assert main(["trajectory", "--tables", str(demo_table), "--kick", str(KICK), "--out", str(tmp_path)]) == 0
+    CheckSuite.load_all_available_checkers()
+    report = tmp_path / "cf.txt"
+    passed, errors = ComplianceChecker.run_checker(
+        str(tmp_path / "trajectory" / "paper-fig10.nc"), ["cf:1.8"], 0, "normal", output_filename=str(report), output_format="text"
+    )
+    assert passed and not errors, report.read_text()
+
+
+def _run_bad(capsys, *args):
+    status = main(["trajectory", *map(str, args)])
+    err = capsys.readouterr().err.strip().splitlines()
+    return status, err
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ('name = "x"\n[initial]\nsped_mps = 25.0\n', "unknown key 'sped_mps'"),
+        ('name = "x"\nwhatever = 1\n', "unknown key 'whatever'"),
+        ('name = "x"\n[initial]\nspeed_mps = nan\n', "not finite"),
+        ('name = "x"\n[initial]\nspeed_mps = inf\n', "not finite"),
+        ('name = "x"\n[initial]\nelevation_deg = 120.0\n', "outside"),
+        ('name = "x"\n[ball]\nmass_kg = -1.0\n', "outside"),
+        ('name = "x"\n[air]\nwind_mps = [1.0, 2.0]\n', "list of 3"),
+        ('name = "x"\n[simulation]\nmax_time_s = 1.0\n', "has not landed"),
+        ("this is = = not toml", "not valid TOML"),
+    ],
+)
+def test_bad_kick_files(demo_table, tmp_path, capsys, text, fragment):
+    kick = tmp_path / "bad.toml"
+    kick.write_text(text)
+    status, err = _run_bad(capsys, "--tables", demo_table, "--kick", kick, "--out", tmp_path)
+    assert status == 2
+    assert len(err) == 1 and fragment in err[0], err
+
+
+def test_bad_tables(demo_table, tmp_path, capsys):
+    table = xr.open_dataset(demo_table).load()
+    cases = {
+        "missing_variable.nc": table.drop_vars("CY"),
+        "non_monotonic.nc": table.isel(sigma=[0, 2, 1] + list(range(3, table.sizes["sigma"]))),
+        "with_nan.nc": table.assign(CD=table["CD"].where(table["alpha"] != 30.0)),
+    }
+    fragments = {"missing_variable.nc": "'CY' is missing", "non_monotonic.nc": "ascending", "with_nan.nc": "NaN"}
+    for name, ds in cases.items():
+        path = tmp_path / name
+        ds.to_netcdf(path)
+        status, err = _run_bad(capsys, "--tables", path, "--kick", KICK, "--out", tmp_path)
+        assert status == 2 and len(err) == 1 and fragments[name] in err[0] and name in err[0], err
+    status, err = _run_bad(capsys, "--tables", tmp_path / "absent.nc", "--kick", KICK, "--out", tmp_path)
+    assert status == 2 and "missing" in err[0]
+    junk = tmp_path / "junk.nc"
+    junk.write_text("not netcdf")
+    status, err = _run_bad(capsys, "--tables", junk, "--kick", KICK, "--out", tmp_path)
+    assert status == 2 and len(err) == 1 and "junk.nc" in err[0]
