@@ -3,12 +3,15 @@
 
 from __future__ import annotations
 
+import multiprocessing as mp
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy import signal
+from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from ..balance.air import air_density, reynolds_number
@@ -89,7 +92,88 @@ def _spectrum(loads, fs, run_id):
     return {"frequency_hz": freq, "psd": psd.T, "run_id": run_id}
 
 
-def reduce_balance_campaign(raw_dir, campaign: CampaignConfig, calibration: BalanceCalibration, parameters, report):
+def _map(function, jobs, workers, desc):
+    """``map`` over jobs in order, on ``workers`` processes when there is enough work."""
+    workers = workers or os.cpu_count() or 1
+    if workers == 1 or len(jobs) < 8:
+        return [function(job) for job in _progress(jobs, desc=desc, unit="run")]
+    context = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    with context.Pool(workers, initializer=_single_threaded_blas) as pool:
+        return list(_progress(pool.imap(function, jobs, chunksize=4), total=len(jobs), desc=desc, unit="run"))
+
+
+def _single_threaded_blas():
+    # One BLAS thread per worker: the workers already fill the cores, and oversubscribed
+    # BLAS threads made the parallel stage slower than the serial one (benchmarks/).
+    threadpool_limits(1)
+
+
+def _tare_job(job):
+    header, zero, calibration, parameters = job
+    try:
+        log = read_balance_log(header.path)
+        result, _ = _loaded_record(log, zero, calibration, parameters)
+        return wind_off_tare(result.loads, batch_count=parameters.batch_count), None
+    except RawDataError as exc:
+        return None, str(exc)
+
+
+def _wind_on_job(job):
+    """Reduce one wind-on run: ``(RunRecord, failure line or None, spectrum or None)``."""
+    header, off_header, tare, zero, calibration, parameters, model, want_spectrum = job
+    record = RunRecord(
+        run_id=header.run_id,
+        wind_off_run=header.wind_off_run or "",
+        alpha_deg=header.alpha_deg,
+        sigma_deg=header.sigma_deg,
+        start_s=header.start_s,
+        p_atm_pa=header.p_atm_pa,
+        t_air_k=header.t_air_k,
+    )
+    try:
+        if tare is None:
+            raise RawDataError(header.path, f"its wind-off run {header.wind_off_run!r} is missing; run rejected")
+        if isinstance(tare, str):
+            raise RawDataError(header.path, f"{tare}; run rejected")
+        if abs(off_header.alpha_deg - header.alpha_deg) > 1e-3 or abs((off_header.sigma_deg - header.sigma_deg + 180) % 360 - 180) > 1e-3:
+            raise RawDataError(header.path, f"its wind-off run {header.wind_off_run} is at another attitude; run rejected")
+        log = read_balance_log(header.path)
+        result, spikes = _loaded_record(log, zero, calibration, parameters)
+        on = wind_on_coefficients(
+            result.loads,
+            log.q_pa,
+            tare,
+            reference_area_m2=model.reference_area_m2,
+            reference_length_m=model.reference_length_m,
+            batch_count=parameters.batch_count,
+        )
+    except (RawDataError, ValueError) as exc:
+        message = str(exc) if isinstance(exc, RawDataError) else f"{header.path}: {exc}; run rejected"
+        record.flags |= FLAG_REJECTED
+        record.reason = message.split(": ", 1)[-1]
+        return record, message, None
+    rho = float(air_density(header.p_atm_pa, header.t_air_k))
+    record.q_pa = on.q_pa
+    record.density_kg_m3 = rho
+    record.speed_mps = float(np.sqrt(2 * on.q_pa / rho))
+    record.reynolds_number = float(reynolds_number(on.q_pa, header.p_atm_pa, header.t_air_k, model.diameter_m))
+    record.coefficients = on.coefficients
+    record.coefficients_se = on.coefficients_standard_error
+    record.loads = on.loads
+    record.loads_se = on.loads_standard_error
+    record.spikes = spikes
+    record.iterations = result.iterations
+    if result.capacity_exceeded:
+        record.flags |= FLAG_CAPACITY
+    if spikes:
+        record.flags |= FLAG_SPIKES
+    if zero.extrapolated(log.mid_time_s):
+        record.flags |= FLAG_ZERO_EXTRAPOLATED
+    spectrum = _spectrum(result.loads - tare.mean, log.sample_rate_hz, header.run_id) if want_spectrum else None
+    return record, None, spectrum
+
+
+def reduce_balance_campaign(raw_dir, campaign: CampaignConfig, calibration: BalanceCalibration, parameters, report, *, workers=None):
     """Reduce every balance log of a campaign; returns the runs Dataset and the inputs read."""
     paths = find_balance_logs(raw_dir)
     if not paths:
@@ -124,95 +208,42 @@ def reduce_balance_campaign(raw_dir, campaign: CampaignConfig, calibration: Bala
         raise RawDataError(Path(raw_dir) / "balance" / "runs", "no usable no_load acquisition: the electrical zero is unknown")
     zero = _Zero(np.array(zero_times), np.array(zero_outputs), zero_ids)
 
-    tares: dict[str, WindOffTare | str] = {}
     wind_on = sorted((h for h in headers.values() if h.kind == "wind_on"), key=lambda h: h.start_s)
-    needed = {h.wind_off_run for h in wind_on}
-    for run_id in _progress(sorted(needed), desc="wind-off tares", unit="run"):
-        header = headers.get(run_id)
-        if header is None or header.kind != "wind_off":
-            continue
-        try:
-            log = read_balance_log(header.path)
-            result, _ = _loaded_record(log, zero, calibration, parameters)
-            tares[run_id] = wind_off_tare(result.loads, batch_count=parameters.batch_count)
-        except RawDataError as exc:
-            report.fail(str(exc))
-            tares[run_id] = f"its wind-off run {run_id} was rejected"
+    needed = sorted({h.wind_off_run for h in wind_on} & {k for k, h in headers.items() if h.kind == "wind_off"})
+    tare_jobs = [(headers[run_id], zero, calibration, parameters) for run_id in needed]
+    tares: dict[str, WindOffTare | str] = {}
+    for run_id, (tare, failure) in zip(needed, _map(_tare_job, tare_jobs, workers, "wind-off tares")):
+        if failure:
+            report.fail(failure)
+            tare = f"its wind-off run {run_id} was rejected"
+        tares[run_id] = tare
 
+    target = min(wind_on, key=lambda h: np.hypot(h.alpha_deg - SPECTRUM_ATTITUDE_DEG[0], h.sigma_deg - SPECTRUM_ATTITUDE_DEG[1]), default=None)
+    jobs = [
+        (h, headers.get(h.wind_off_run), tares.get(h.wind_off_run), zero, calibration, parameters, campaign.model, h is target)
+        for h in wind_on
+    ]
     records: list[RunRecord] = []
     spectrum = None
-    target = min(wind_on, key=lambda h: np.hypot(h.alpha_deg - SPECTRUM_ATTITUDE_DEG[0], h.sigma_deg - SPECTRUM_ATTITUDE_DEG[1]), default=None)
-    model = campaign.model
-    for header in _progress(wind_on, desc="wind-on runs", unit="run"):
-        record = RunRecord(
-            run_id=header.run_id,
-            wind_off_run=header.wind_off_run or "",
-            alpha_deg=header.alpha_deg,
-            sigma_deg=header.sigma_deg,
-            start_s=header.start_s,
-            p_atm_pa=header.p_atm_pa,
-            t_air_k=header.t_air_k,
-        )
+    for record, failure, run_spectrum in _map(_wind_on_job, jobs, workers, "wind-on runs"):
         records.append(record)
-        try:
-            tare = tares.get(header.wind_off_run)
-            off_header = headers.get(header.wind_off_run)
-            if tare is None:
-                raise RawDataError(header.path, f"its wind-off run {header.wind_off_run!r} is missing; run rejected")
-            if isinstance(tare, str):
-                raise RawDataError(header.path, f"{tare}; run rejected")
-            if abs(off_header.alpha_deg - header.alpha_deg) > 1e-3 or abs(
-                (off_header.sigma_deg - header.sigma_deg + 180) % 360 - 180
-            ) > 1e-3:
-                raise RawDataError(header.path, f"its wind-off run {header.wind_off_run} is at another attitude; run rejected")
-            log = read_balance_log(header.path)
-            result, spikes = _loaded_record(log, zero, calibration, parameters)
-            on = wind_on_coefficients(
-                result.loads,
-                log.q_pa,
-                tare,
-                reference_area_m2=model.reference_area_m2,
-                reference_length_m=model.reference_length_m,
-                batch_count=parameters.batch_count,
-            )
-        except (RawDataError, ValueError) as exc:
-            message = str(exc) if isinstance(exc, RawDataError) else f"{header.path}: {exc}; run rejected"
-            report.fail(message)
-            record.flags |= FLAG_REJECTED
-            record.reason = message.split(": ", 1)[-1]
-            continue
-        rho = float(air_density(header.p_atm_pa, header.t_air_k))
-        record.q_pa = on.q_pa
-        record.density_kg_m3 = rho
-        record.speed_mps = float(np.sqrt(2 * on.q_pa / rho))
-        record.reynolds_number = float(reynolds_number(on.q_pa, header.p_atm_pa, header.t_air_k, model.diameter_m))
-        record.coefficients = on.coefficients
-        record.coefficients_se = on.coefficients_standard_error
-        record.loads = on.loads
-        record.loads_se = on.loads_standard_error
-        record.spikes = spikes
-        record.iterations = result.iterations
-        if result.capacity_exceeded:
-            record.flags |= FLAG_CAPACITY
-        if spikes:
-            record.flags |= FLAG_SPIKES
-        if zero.extrapolated(log.mid_time_s):
-            record.flags |= FLAG_ZERO_EXTRAPOLATED
-        if header is target:
-            spectrum = _spectrum(result.loads - tare.mean, log.sample_rate_hz, header.run_id)
+        if failure:
+            report.fail(failure)
+        if run_spectrum is not None:
+            spectrum = run_spectrum
     if not records:
         raise RawDataError(Path(raw_dir) / "balance" / "runs", "no wind_on acquisition could be read")
     ds = runs_dataset(records, zero.times, zero.outputs, zero.run_ids, spectrum)
     return ds, [headers[k].path for k in headers]
 
 
-def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionParameters(), plots: bool = True) -> StageReport:
+def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionParameters(), plots: bool = True, workers=None) -> StageReport:
     """Run the balance stage on a campaign folder; see :mod:`pipeline.cli` for the command."""
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
     report = StageReport("tables")
     campaign = read_campaign(raw_dir)
     calibration = read_calibration(raw_dir)
-    runs, log_paths = reduce_balance_campaign(raw_dir, campaign, calibration, parameters, report)
+    runs, log_paths = reduce_balance_campaign(raw_dir, campaign, calibration, parameters, report, workers=workers)
     inputs = [raw_dir / "campaign.toml", raw_dir / "balance" / "calibration.toml", *log_paths]
     hashes = input_hashes(inputs, raw_dir)
     params = parameters.as_dict()

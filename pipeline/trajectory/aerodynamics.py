@@ -79,7 +79,12 @@ class CoefficientLookup:
         w01 = (1.0 - ta) * ts
         w10 = ta * (1.0 - ts)
         w11 = ta * ts
-        return tuple(w00 * n00[k] + w01 * n01[k] + w10 * n10[k] + w11 * n11[k] for k in range(4))
+        return (
+            w00 * n00[0] + w01 * n01[0] + w10 * n10[0] + w11 * n11[0],
+            w00 * n00[1] + w01 * n01[1] + w10 * n10[1] + w11 * n11[1],
+            w00 * n00[2] + w01 * n01[2] + w10 * n10[2] + w11 * n11[2],
+            w00 * n00[3] + w01 * n01[3] + w10 * n10[3] + w11 * n11[3],
+        )
 
     def __call__(self, alpha_deg: float, sigma_deg: float):
         """Coefficients at any ``alpha`` in [0, 180]: the half-turn symmetry beyond 90.

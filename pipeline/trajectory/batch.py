@@ -8,6 +8,7 @@ import os
 from typing import Iterable, Sequence
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..config import KickConfig
 from .aerodynamics import CoefficientLookup
@@ -16,8 +17,10 @@ from .flight import FlightError, flight_summary, simulate_flight
 _WORKER_LOOKUP: CoefficientLookup | None = None
 
 
-def _init_worker(lookup):
+def _init_worker(lookup, single_threaded_blas=True):
     global _WORKER_LOOKUP
+    if single_threaded_blas:  # in a worker process only: the processes already fill the cores
+        threadpool_limits(1)
     _WORKER_LOOKUP = lookup
 
 
@@ -35,7 +38,7 @@ def simulate_batch(kicks: Sequence[KickConfig], lookup: CoefficientLookup, *, wo
     """
     workers = workers or os.cpu_count() or 1
     if workers == 1 or len(kicks) < 4:
-        _init_worker(lookup)
+        _init_worker(lookup, single_threaded_blas=False)
         iterator = kicks if progress is None else progress(kicks)
         return [_one(k) for k in iterator]
     context = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
