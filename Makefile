@@ -9,9 +9,9 @@ OUT    ?= processed
 KICK   ?= kicks/paper-fig10.toml
 STAMP  := $(VENV)/.installed
 
-.PHONY: all venv demo tables trajectory test benchmark clean
+.PHONY: all venv demo tables psp trajectory test benchmark clean
 
-all: tables trajectory
+all: tables psp trajectory
 
 venv: $(STAMP)
 
@@ -28,6 +28,9 @@ demo: $(STAMP)
 tables: demo
 	$(PY) -m pipeline tables --raw $(RAW) --out $(OUT)
 
+psp: demo
+	$(PY) -m pipeline psp --raw $(RAW) --out $(OUT)
+
 trajectory: tables
 	$(PY) -m pipeline trajectory --tables $(OUT)/tables/coefficients.nc --kick $(KICK) --out $(OUT) --plots --sweep
 
@@ -36,6 +39,7 @@ test: $(STAMP)
 
 benchmark: demo
 	$(PY) benchmarks/bench_tables.py --raw $(RAW)
+	$(PY) benchmarks/bench_psp.py --raw $(RAW)
 	$(PY) benchmarks/bench_trajectory.py --tables $(OUT)/tables/coefficients.nc
 
 clean:

@@ -47,6 +47,12 @@ def _cmd_tables(args) -> int:
     return _finish(report)
 
 
+def _cmd_psp(args) -> int:
+    from .stages.psp import run_psp
+
+    return _finish(run_psp(args.raw, args.out, plots=not args.no_plots))
+
+
 def _cmd_trajectory(args) -> int:
     from .stages.trajectory import run_trajectory
 
@@ -77,6 +83,12 @@ def build_parser() -> argparse.ArgumentParser:
     tables.add_argument("--out", default="processed", help="products folder (default processed)")
     tables.add_argument("--no-plots", action="store_true", help="write the products only, no QA figures")
     tables.set_defaults(func=_cmd_tables)
+
+    psp = sub.add_parser("psp", help="PSP conditions -> C_P maps (one NetCDF per condition)")
+    psp.add_argument("--raw", default="raw", help="campaign folder (default raw)")
+    psp.add_argument("--out", default="processed", help="products folder (default processed)")
+    psp.add_argument("--no-plots", action="store_true", help="write the products only, no QA figures")
+    psp.set_defaults(func=_cmd_psp)
 
     traj = sub.add_parser("trajectory", help="a kick file and the coefficient table -> a six-degree-of-freedom flight")
     traj.add_argument("--tables", default="processed/tables/coefficients.nc", help="coefficient table (NetCDF)")

@@ -385,3 +385,45 @@ def kick_from_mapping(doc: Mapping[str, Any], where=None) -> KickConfig:
     if ball.inertia_longitudinal_kg_m2 > 2 * ball.inertia_transverse_kg_m2:
         raise ConfigError(where, "inertias violate the triangle inequality (I_L > 2 I_T)")
     return KickConfig(name=name, **parts)
+
+
+@dataclass(frozen=True)
+class PspParameters:
+    """Tunable choices of the PSP reduction, recorded in every product.
+
+    Attributes
+    ----------
+    min_markers : int
+        Matched markers a pose needs.
+    registration_limit_px : float
+        A condition whose registration RMS exceeds this is rejected. [px]
+    marker_area_px : tuple of int
+        Component areas taken as markers (min, max). [px]
+    min_cos_view : float
+        Pixels seen more obliquely than this (silhouette edges) are masked. [1]
+    saturation_counts : int
+        A pixel that reached this in any wind-off or wind-on frame is masked. [count]
+    dark_fraction : float
+        Pixels dimmer than this fraction of the model's median wind-off signal are masked.
+    calibration_degree : int
+        Degree of the A(T), B(T) polynomials.
+    """
+
+    min_markers: int = 6
+    registration_limit_px: float = 1.0
+    marker_area_px: tuple[int, int] = (12, 400)
+    min_cos_view: float = 0.35
+    saturation_counts: int = 65000
+    dark_fraction: float = 0.1
+    calibration_degree: int = 2
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "min_markers": self.min_markers,
+            "registration_limit_px": self.registration_limit_px,
+            "marker_area_px": list(self.marker_area_px),
+            "min_cos_view": self.min_cos_view,
+            "saturation_counts": self.saturation_counts,
+            "dark_fraction": self.dark_fraction,
+            "calibration_degree": self.calibration_degree,
+        }

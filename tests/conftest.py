@@ -25,7 +25,7 @@ SMALL_BALANCE = BalanceDemoSettings(
 def small_campaign(tmp_path_factory) -> Path:
     """A read-only-by-convention demo campaign; copy it before breaking it."""
     raw = tmp_path_factory.mktemp("small_campaign") / "raw"
-    write_demo_campaign(raw, SMALL_BALANCE)
+    write_demo_campaign(raw, SMALL_BALANCE, psp=None)
     return raw
 
 
@@ -34,4 +34,22 @@ def campaign_copy(small_campaign, tmp_path) -> Path:
     """A private copy of the small campaign that a test may damage."""
     raw = tmp_path / "raw"
     shutil.copytree(small_campaign, raw)
+    return raw
+
+
+from pipeline.virtual_tunnel import DEMO_CONDITIONS, PspDemoSettings  # noqa: E402
+
+#: Three PSP conditions of the demo (Fig. 5d, Fig. 5b, Fig. 6b) with fewer frames.
+SMALL_PSP = PspDemoSettings(
+    conditions=tuple(c for c in DEMO_CONDITIONS if c.id in ("a90_s60", "a90_s00", "a30_s60")),
+    frames=8,
+    dark_frames=2,
+)
+
+
+@pytest.fixture(scope="session")
+def small_psp_campaign(tmp_path_factory) -> Path:
+    """A PSP-only demo campaign (copy it before breaking it)."""
+    raw = tmp_path_factory.mktemp("small_psp") / "raw"
+    write_demo_campaign(raw, psp=SMALL_PSP, balance=False)
     return raw

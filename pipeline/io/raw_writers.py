@@ -97,3 +97,27 @@ def write_balance_log(path, counts, q_pa, attrs: Mapping[str, Any]) -> Path:
         for key, value in attrs.items():
             handle.attrs[key] = value
     return path
+
+
+def write_tiff16(path, image) -> Path:
+    """Write one single-channel 16-bit TIFF through OpenCV."""
+    import cv2
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    image = np.asarray(image)
+    if image.dtype != np.uint16 or image.ndim != 2:
+        raise ValueError("a PSP frame is a 2-D uint16 array")
+    if not cv2.imwrite(str(path), image, [cv2.IMWRITE_TIFF_COMPRESSION, 1]):  # uncompressed, as cameras write
+        raise OSError(f"OpenCV could not write {path}")
+    return path
+
+
+def write_csv(path, header: list[str], rows) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lines = [",".join(header)]
+    for row in rows:
+        lines.append(",".join(v if isinstance(v, str) else repr(float(v)) for v in row))
+    path.write_text("\n".join(lines) + "\n")
+    return path

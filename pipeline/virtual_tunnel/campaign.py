@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from ..config import BALANCE_LOG_FORMAT, CALIBRATION_FORMAT, CAMPAIGN_FORMAT
-from ..io.raw_writers import write_balance_log, write_toml
+from ..io.raw_writers import write_balance_log, write_csv, write_tiff16, write_toml
 from .balance import BalanceRig, make_rig, synthesize_record
+from .psp import PspDemoSettings, marker_positions, paint_calibration_rows, render_condition
 from .reference_model import DIAMETER_M, LENGTH_M, REFERENCE_AREA_M2, REFERENCE_LENGTH_M
 
 SESSION_START = datetime(2026, 12, 1, 9, 0, 0, tzinfo=timezone.utc)
@@ -43,6 +44,8 @@ def _iso(stamp: datetime) -> str:
 
 
 def campaign_document(name="demo", include_psp: bool = False) -> dict:
+    from .psp import CAMERA, MODEL_SCALE
+
     doc = {
         "format": CAMPAIGN_FORMAT,
         "name": name,
@@ -58,6 +61,13 @@ def campaign_document(name="demo", include_psp: bool = False) -> dict:
         },
         "tunnel": {"test_section": "open-jet", "nozzle_width_m": 1.5, "nozzle_height_m": 1.0},
     }
+    if include_psp:
+        doc["psp"] = {
+            "model_scale": MODEL_SCALE,
+            "reference_pressure_pa": 101325.0,
+            "reference_temperature_k": 293.15,
+            "camera": {**CAMERA, "distortion": [0.0, 0.0, 0.0, 0.0, 0.0]},
+        }
     return doc
 
 
@@ -155,16 +165,65 @@ def write_balance_campaign(raw_dir, settings: BalanceDemoSettings = BalanceDemoS
     return wind_on
 
 
-def write_demo_campaign(raw_dir, settings: BalanceDemoSettings = BalanceDemoSettings(), *, progress=None):
-    """Write the whole demo campaign into ``raw_dir`` (which must hold no campaign)."""
+def write_psp_campaign(raw_dir, settings: PspDemoSettings = PspDemoSettings(), *, progress=None):
+    """Write ``psp/`` of the demo: paint calibration, markers, conditions and their frames.
+
+    The truth (C_P in the wind-off frame, true poses) goes to
+    ``virtual_tunnel_truth/psp/<id>.npz`` beside it, which the pipeline never reads.
+    """
+    raw_dir = Path(raw_dir)
+    rng = np.random.default_rng([settings.seed, 2])
+    write_csv(raw_dir / "psp" / "paint_calibration.csv", ["temperature_k", "pressure_pa", "intensity"], paint_calibration_rows(rng))
+    markers = marker_positions()
+    write_csv(
+        raw_dir / "psp" / "markers.csv",
+        ["id", "x_m", "y_m", "z_m"],
+        [(f"M{k + 1:02d}", *m) for k, m in enumerate(markers)],
+    )
+    conditions = settings.conditions if progress is None else progress(settings.conditions, desc="virtual tunnel: PSP", unit="condition")
+    for k, cond in enumerate(conditions):
+        rendered = render_condition(cond, settings, markers, np.random.default_rng([settings.seed, 3, k]))
+        folder = raw_dir / "psp" / "conditions" / cond.id
+        write_toml(folder / "meta.toml", rendered["meta"])
+        for kind in ("dark", "off", "on"):
+            for j, frame in enumerate(rendered[kind]):
+                write_tiff16(folder / f"{kind}_{j:03d}.tif", frame)
+        truth = raw_dir / "virtual_tunnel_truth" / "psp" / f"{cond.id}.npz"
+        truth.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(
+            truth,
+            cp_truth=rendered["cp_truth"],
+            rvec_off=rendered["pose_off"][0],
+            tvec_off=rendered["pose_off"][1],
+            rvec_on=rendered["pose_on"][0],
+            tvec_on=rendered["pose_on"][1],
+        )
+    return [c.id for c in settings.conditions]
+
+
+def write_demo_campaign(
+    raw_dir,
+    settings: BalanceDemoSettings = BalanceDemoSettings(),
+    *,
+    psp: PspDemoSettings | None = PspDemoSettings(),
+    balance: bool = True,
+    progress=None,
+):
+    """Write the whole demo campaign into ``raw_dir`` (which must hold no campaign).
+
+    ``psp=None`` leaves the PSP part out; ``balance=False`` the balance part.
+    """
     raw_dir = Path(raw_dir)
     raw_dir.mkdir(parents=True, exist_ok=True)
-    write_toml(raw_dir / "campaign.toml", campaign_document())
-    runs = write_balance_campaign(raw_dir, settings, progress=progress)
+    write_toml(raw_dir / "campaign.toml", campaign_document(include_psp=psp is not None))
+    runs = write_balance_campaign(raw_dir, settings, progress=progress) if balance else []
+    if psp is not None:
+        write_psp_campaign(raw_dir, psp, progress=progress)
     marker = {
         "generator": "pipeline.virtual_tunnel",
         "note": "demo campaign written by the virtual tunnel from the stand-in ball; not lab data",
-        "balance": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(settings).items()},
+        "balance": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(settings).items()} if balance else {},
+        "psp": {"conditions": [c.id for c in psp.conditions], "frames": psp.frames, "seed": psp.seed} if psp is not None else {},
     }
     write_toml(raw_dir / "virtual_tunnel.toml", marker)
     return runs

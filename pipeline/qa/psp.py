@@ -1,0 +1,140 @@
+"""PSP figures: C_P maps on the paper's scale (Figs. 5 and 6), calibration, registration, taps."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+#: The paper's colour range for C_P (Sect. 3: red 1.0, blue -2.5).
+CP_RANGE = (-2.5, 1.0)
+
+
+def _crop(ds, pad=12):
+    rows, cols = np.nonzero(ds["mask"].values)
+    if rows.size == 0:
+        return slice(None), slice(None)
+    return slice(max(rows.min() - pad, 0), rows.max() + pad), slice(max(cols.min() - pad, 0), cols.max() + pad)
+
+
+def _label(ds):
+    if ds.attrs.get("surface") == "ellipsoid":
+        return f"smooth ellipsoid, alpha {ds.attrs['alpha_deg']:g} deg"
+    return f"alpha {ds.attrs['alpha_deg']:g} deg, sigma {ds.attrs['sigma_deg']:g} deg"
+
+
+def cp_maps(datasets, title):
+    """C_P maps side by side on the paper's colour scale; masked pixels dark grey."""
+    n = len(datasets)
+    fig, axes = plt.subplots(1, n, figsize=(3.6 * n + 1.2, 4.6), squeeze=False)
+    cmap = plt.get_cmap("jet").with_extremes(bad="0.15")
+    image = None
+    for ax, ds in zip(axes[0], datasets):
+        rows, cols = _crop(ds)
+        cp = ds["cp"].values[rows, cols]
+        image = ax.imshow(cp, cmap=cmap, vmin=CP_RANGE[0], vmax=CP_RANGE[1], interpolation="nearest")
+        ax.set_title(f"{_label(ds)}\nregistration {ds.attrs['registration_rms_px']:.2f} px", fontsize=9)
+        ax.set_xlabel("image column [px]")
+        ax.set_ylabel("image row [px]")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.colorbar(image, ax=axes[0].tolist(), label="pressure coefficient C_P [-]", shrink=0.85)
+    fig.suptitle(title)
+    return fig
+
+
+def calibration_curves(calibration, chamber):
+    """I_ref/I against P/P_ref at each chamber temperature, the fit, and its residuals."""
+    t_k, p_pa, intensity = (np.asarray(v, dtype=float) for v in chamber)
+    y = calibration.i_ref / intensity
+    x = p_pa / calibration.p_ref_pa
+    fig, axes = plt.subplots(2, 1, figsize=(8, 7.5), sharex=True, gridspec_kw={"height_ratios": [2.2, 1]})
+    for k, tk in enumerate(np.unique(t_k)):
+        sel = t_k == tk
+        color = plt.get_cmap("coolwarm")(k / max(len(np.unique(t_k)) - 1, 1))
+        axes[0].plot(x[sel], y[sel], "o", color=color, label=f"{tk:.2f} K")
+        xs = np.linspace(x.min(), x.max(), 50)
+        axes[0].plot(xs, calibration.a(tk) + calibration.b(tk) * xs, "-", color=color, lw=1)
+        axes[1].plot(x[sel], calibration.residuals[sel] * 1e3, "o", color=color)
+    axes[0].set_ylabel("I_ref / I [-]")
+    axes[0].legend(title="chamber temperature", fontsize=8)
+    axes[0].set_title(f"Paint calibration: A(T) + B(T) P/P_ref (I_ref = {calibration.i_ref:.0f}); residual RMS {calibration.residual_rms:.1e}")
+    axes[1].axhline(0.0, color="0.5", lw=0.8)
+    axes[1].set_ylabel("residual [10^-3]")
+    axes[1].set_xlabel("P / P_ref [-]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def registration_vectors(datasets, *, magnify=200.0):
+    """Residual marker vectors after registration, magnified, on the wind-off frame."""
+    n = len(datasets)
+    cols = min(4, n)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.8 * cols, 3.8 * rows), squeeze=False)
+    for k, ax in enumerate(axes.flat):
+        if k >= n:
+            ax.set_visible(False)
+            continue
+        ds = datasets[k]
+        x, y = ds["marker_x"].values, ds["marker_y"].values
+        u, v = ds["registration_residual_x"].values, ds["registration_residual_y"].values
+        ax.imshow(np.where(ds["mask"].values > 0, 1.0, np.nan), cmap="Greys", vmin=0, vmax=3)
+        ax.quiver(x, y, u * magnify, -v * magnify, angles="xy", scale_units="xy", scale=1, color="C3", width=0.006)
+        ax.plot(x, y, "k.", ms=3)
+        rows_, cols_ = _crop(ds, pad=20)
+        ax.set_xlim(cols_.start, cols_.stop)
+        ax.set_ylim(rows_.stop, rows_.start)
+        ax.set_title(f"{ds.attrs['condition']}: RMS {ds.attrs['registration_rms_px']:.3f} px", fontsize=9)
+        ax.set_xlabel("column [px]")
+        ax.set_ylabel("row [px]")
+    fig.suptitle(f"Registration residuals at the markers (vectors x{magnify:g}); a good result is well under 1 px")
+    fig.tight_layout()
+    return fig
+
+
+def tap_comparison(datasets):
+    """Tap pressure against PSP pressure around each tap, before and after the in-situ fit."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    lo, hi = np.inf, -np.inf
+    for k, ds in enumerate(datasets):
+        tap = ds["tap_pressure"].values / 1e3
+        before = ds["tap_psp_pressure"].values / 1e3
+        after = tap - ds["tap_residual_after"].values / 1e3
+        axes[0].plot(tap, before, "o", color=f"C{k % 10}", label=ds.attrs["condition"])
+        axes[1].plot(tap, after, "o", color=f"C{k % 10}")
+        lo, hi = min(lo, np.nanmin(tap)), max(hi, np.nanmax(tap))
+    for ax, name in zip(axes, ("before", "after")):
+        ax.plot([lo, hi], [lo, hi], "k-", lw=0.8, label="equality")
+        ax.set_xlabel("tap pressure [kPa]")
+        ax.set_ylabel("PSP pressure around the tap [kPa]")
+        ax.set_title(f"{name} the in-situ correction")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    rms_b = np.sqrt(np.nanmean([d.attrs["tap_residual_rms_before_pa"] ** 2 for d in datasets]))
+    rms_a = np.sqrt(np.nanmean([d.attrs["tap_residual_rms_after_pa"] ** 2 for d in datasets]))
+    fig.suptitle(f"Pressure taps: RMS residual {rms_b:.0f} Pa before, {rms_a:.0f} Pa after (light drift shows as an offset before)")
+    fig.tight_layout()
+    return fig
+
+
+def psp_figures(datasets: dict, calibration, chamber) -> dict:
+    """Every PSP QA figure, by file stem."""
+    items = list(datasets.values())
+    figures = {}
+    fig5 = [d for d in items if d.attrs["alpha_deg"] == 90.0]
+    fig5.sort(key=lambda d: (d.attrs["surface"] != "ellipsoid", d.attrs["sigma_deg"]))
+    if fig5:
+        figures["psp_cp_fig5_alpha90"] = cp_maps(fig5, "C_P at alpha 90 deg against lace angle (cf. paper Fig. 5): low pressure beside the seam only at sigma 60")
+    fig6 = [d for d in items if d.attrs["sigma_deg"] == 60.0 and d.attrs["surface"] == "seamed" and d.attrs["alpha_deg"] < 90.0]
+    fig6.sort(key=lambda d: d.attrs["alpha_deg"])
+    if fig6:
+        figures["psp_cp_fig6_sigma60"] = cp_maps(fig6, "C_P at sigma 60 deg against angle of attack (cf. paper Fig. 6): low pressure at alpha 60 only")
+    figures["psp_calibration"] = calibration_curves(calibration, chamber)
+    figures["psp_registration"] = registration_vectors(items)
+    figures["psp_taps"] = tap_comparison(items)
+    return figures
