@@ -78,17 +78,15 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--if-missing", action="store_true", help="do nothing if the folder already holds a campaign")
     demo.set_defaults(func=_cmd_demo)
 
-    tables = sub.add_parser("tables", help="balance logs -> runs.nc and the alpha-sigma coefficient table")
-    tables.add_argument("--raw", default="raw", help="campaign folder (default raw)")
-    tables.add_argument("--out", default="processed", help="products folder (default processed)")
-    tables.add_argument("--no-plots", action="store_true", help="write the products only, no QA figures")
-    tables.set_defaults(func=_cmd_tables)
-
-    psp = sub.add_parser("psp", help="PSP conditions -> C_P maps (one NetCDF per condition)")
-    psp.add_argument("--raw", default="raw", help="campaign folder (default raw)")
-    psp.add_argument("--out", default="processed", help="products folder (default processed)")
-    psp.add_argument("--no-plots", action="store_true", help="write the products only, no QA figures")
-    psp.set_defaults(func=_cmd_psp)
+    for name, help_text, func in (
+        ("tables", "balance logs -> runs.nc and the alpha-sigma coefficient table", _cmd_tables),
+        ("psp", "PSP conditions -> C_P maps (one NetCDF per condition)", _cmd_psp),
+    ):
+        stage = sub.add_parser(name, help=help_text)
+        stage.add_argument("--raw", default="raw", help="campaign folder (default raw)")
+        stage.add_argument("--out", default="processed", help="products folder (default processed)")
+        stage.add_argument("--no-plots", action="store_true", help="write the products only, no QA figures")
+        stage.set_defaults(func=func)
 
     traj = sub.add_parser("trajectory", help="a kick file and the coefficient table -> a six-degree-of-freedom flight")
     traj.add_argument("--tables", default="processed/tables/coefficients.nc", help="coefficient table (NetCDF)")

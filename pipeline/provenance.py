@@ -51,3 +51,14 @@ def provenance_attrs(stage: str, inputs: Mapping[str, str], parameters: Mapping)
         "inputs_combined_sha256": combined_hash(inputs),
         "parameters": json.dumps(dict(parameters), sort_keys=True, default=str),
     }
+
+
+def cf_global_attrs(title: str, source: str, references: str) -> dict[str, str]:
+    """The CF global attributes every NetCDF product carries."""
+    return {
+        "Conventions": "CF-1.8",
+        "title": title,
+        "institution": "rugby-tunnel-pipeline user",
+        "source": source,
+        "references": references,
+    }

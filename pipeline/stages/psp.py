@@ -14,7 +14,7 @@ from ..io.campaign import read_campaign
 from ..io.figures import save_figure
 from ..io.netcdf import write_dataset_atomic
 from ..io.psp import find_conditions, mean_stack, read_condition_meta, read_markers, read_paint_calibration
-from ..provenance import input_hashes, provenance_attrs
+from ..provenance import cf_global_attrs, input_hashes, provenance_attrs
 from ..psp.calibration import CalibrationFitError, fit_paint_calibration
 from ..psp.geometry import Pose
 from ..psp.products import condition_dataset
@@ -83,10 +83,7 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
             meta = read_condition_meta(folder)
             inputs = _condition_inputs(meta, (cam.height_px, cam.width_px))
             result = reduce_condition(inputs, camera_matrix, distortion, markers, semi_axes, calibration, parameters)
-        except RawDataError as exc:
-            report.fail(f"condition {folder.name}: {exc}")
-            continue
-        except ConditionError as exc:
+        except (RawDataError, ConditionError) as exc:
             report.fail(f"condition {folder.name}: {exc}")
             continue
         ds = condition_dataset(
@@ -104,11 +101,11 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
         hashes = input_hashes(shared_inputs + [folder / "meta.toml"] + frames, raw_dir)
         ds.attrs.update(
             {
-                "Conventions": "CF-1.8",
-                "title": f"Pressure coefficient from PSP, condition {meta.id} (alpha {meta.alpha_deg:g} deg, sigma {meta.sigma_deg:g} deg, {meta.surface})",
-                "institution": "rugby-tunnel-pipeline user",
-                "source": "pressure-sensitive paint, ratio of registered wind-off and wind-on images, Stern-Volmer with A(T), B(T)",
-                "references": "raw-format.md, interfaces.md of the rugby-tunnel pipeline; the paper's Sect. 3",
+                **cf_global_attrs(
+                    f"Pressure coefficient from PSP, condition {meta.id} (alpha {meta.alpha_deg:g} deg, sigma {meta.sigma_deg:g} deg, {meta.surface})",
+                    "pressure-sensitive paint, ratio of registered wind-off and wind-on images, Stern-Volmer with A(T), B(T)",
+                    "raw-format.md, interfaces.md of the rugby-tunnel pipeline; the paper's Sect. 3",
+                ),
                 **provenance_attrs("psp", hashes, parameters.as_dict()),
             }
         )

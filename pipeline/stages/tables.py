@@ -35,7 +35,7 @@ from ..errors import PipelineError, RawDataError
 from ..io import find_balance_logs, read_balance_log, read_balance_log_header, read_calibration, read_campaign
 from ..io.figures import save_figure
 from ..io.netcdf import write_dataset_atomic
-from ..provenance import input_hashes, provenance_attrs
+from ..provenance import cf_global_attrs, input_hashes, provenance_attrs
 from ..tables import build_coefficient_table
 from .report import StageReport
 
@@ -250,11 +250,11 @@ def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionP
     model = campaign.model
     runs.attrs.update(
         {
-            "Conventions": "CF-1.8",
-            "title": f"Balance runs of campaign '{campaign.name}': aerodynamic loads and coefficients",
-            "institution": "rugby-tunnel-pipeline user",
-            "source": "six-component strut balance, AIAA R-091 calibration",
-            "references": "conventions.md, raw-format.md, interfaces.md of the rugby-tunnel pipeline",
+            **cf_global_attrs(
+                f"Balance runs of campaign '{campaign.name}': aerodynamic loads and coefficients",
+                "six-component strut balance, AIAA R-091 calibration",
+                "conventions.md, raw-format.md, interfaces.md of the rugby-tunnel pipeline",
+            ),
             "comment": "loads are wind-on minus wind-off at the same attitude, on the ball, tunnel axes, moments about the ball centre",
             "reference_area_m2": model.reference_area_m2,
             "reference_length_m": model.reference_length_m,
@@ -272,11 +272,11 @@ def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionP
     )
     table.attrs.update(
         {
-            "Conventions": "CF-1.8",
-            "title": f"Aerodynamic coefficients of the rugby ball against alpha and sigma, campaign '{campaign.name}'",
-            "institution": "rugby-tunnel-pipeline user",
-            "source": "wind-tunnel balance measurements reduced by rugby-tunnel-pipeline",
-            "references": "conventions.md of the rugby-tunnel pipeline; the paper's Eqs. 10-13",
+            **cf_global_attrs(
+                f"Aerodynamic coefficients of the rugby ball against alpha and sigma, campaign '{campaign.name}'",
+                "wind-tunnel balance measurements reduced by rugby-tunnel-pipeline",
+                "conventions.md of the rugby-tunnel pipeline; the paper's Eqs. 10-13",
+            ),
             "comment": "grid points with no valid run are NaN (never filled)",
             **provenance_attrs("tables", hashes, params),
         }

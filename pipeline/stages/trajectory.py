@@ -15,7 +15,7 @@ from ..errors import ProductError
 from ..io.figures import save_figure
 from ..io.kick import read_kick, write_json_atomic, write_text_atomic
 from ..io.netcdf import read_dataset, write_dataset_atomic
-from ..provenance import file_sha256, provenance_attrs
+from ..provenance import cf_global_attrs, file_sha256, provenance_attrs
 from ..tables import validate_coefficient_table
 from ..trajectory.aerodynamics import CoefficientLookup
 from ..trajectory.batch import simulate_batch, spin_sweep_kicks
@@ -132,11 +132,11 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
         sweep_ds = run_spin_sweep(kick, lookup, no_cy_lookup, workers=workers)
         sweep_ds.attrs.update(
             {
-                "Conventions": "CF-1.8",
-                "title": f"Spin-rate and roll-angle sweep about kick '{kick.name}'",
-                "institution": "rugby-tunnel-pipeline user",
-                "source": "six-degree-of-freedom flights from the alpha-sigma table",
-                "references": "paper Sect. 5: slowly spinning kicks fluctuate from side to side",
+                **cf_global_attrs(
+                    f"Spin-rate and roll-angle sweep about kick '{kick.name}'",
+                    "six-degree-of-freedom flights from the alpha-sigma table",
+                    "paper Sect. 5: slowly spinning kicks fluctuate from side to side",
+                ),
                 **provenance_attrs("trajectory", hashes, {"spins_rev_s": list(SWEEP_SPINS_REV_S), "rolls_deg": list(SWEEP_ROLLS_DEG)}),
             }
         )

@@ -11,6 +11,7 @@ from scipy.integrate import solve_ivp
 
 from ..config import KickConfig
 from ..errors import PipelineError
+from ..provenance import cf_global_attrs
 from .aerodynamics import RAD, CoefficientLookup, aerodynamic_loads_body
 from .kinematics import direction_vector, euler_to_quaternion, quaternion_to_dcm, quaternion_to_euler
 
@@ -241,11 +242,11 @@ def flight_dataset(result: FlightResult, lookup: CoefficientLookup) -> xr.Datase
     summary = flight_summary(result)
     ds.attrs.update(
         {
-            "Conventions": "CF-1.8",
-            "title": f"Six-degree-of-freedom flight of a rugby ball: kick '{result.kick.name}'",
-            "institution": "rugby-tunnel-pipeline user",
-            "source": f"paper Eqs. 1, 3-9, 12-17 integrated with {result.kick.simulation.method}",
-            "references": "conventions.md, interfaces.md of the rugby-tunnel pipeline",
+            **cf_global_attrs(
+                f"Six-degree-of-freedom flight of a rugby ball: kick '{result.kick.name}'",
+                f"paper Eqs. 1, 3-9, 12-17 integrated with {result.kick.simulation.method}",
+                "conventions.md, interfaces.md of the rugby-tunnel pipeline",
+            ),
             "hang_time_s": summary["hang_time_s"],
             "max_height_m": summary["max_height_m"],
             "lateral_deviation_m": summary["lateral_deviation_m"],
