@@ -15,12 +15,16 @@ from .balance.reduce import COEFFICIENT_NAMES, FLAG_REJECTED
 TABLE_VARIABLES = COEFFICIENT_NAMES
 
 
-def build_coefficient_table(runs: xr.Dataset, *, reference_area_m2, reference_length_m, diameter_m, decimals=3) -> xr.Dataset:
+def build_coefficient_table(
+    runs: xr.Dataset, *, reference_area_m2, reference_length_m, diameter_m, decimals=3, planned_attitudes_deg=None
+) -> xr.Dataset:
     """Grid the valid runs onto the ``(alpha, sigma)`` table.
 
-    The grid is every attitude that was acquired (rejected runs included, so a rejected
-    attitude appears as NaN, never filled). Repeats at one attitude are combined by their
-    inverse-variance weighted mean.
+    The grid is every attitude that was acquired (rejected runs included) plus
+    ``planned_attitudes_deg`` (e.g. those of the wind-off runs, so that an attitude whose
+    wind-on file is unreadable still has its row and column): a point without a valid run
+    is NaN, never filled. Repeats at one attitude are combined by their inverse-variance
+    weighted mean.
 
     Parameters
     ----------
@@ -34,8 +38,9 @@ def build_coefficient_table(runs: xr.Dataset, *, reference_area_m2, reference_le
     alpha = np.round(runs["alpha"].values.astype(float), decimals)
     sigma = np.round(runs["sigma"].values.astype(float), decimals) % 360.0
     valid = (runs["flags"].values.astype(int) & FLAG_REJECTED) == 0
-    alpha_grid = np.unique(alpha)
-    sigma_grid = np.unique(sigma)
+    planned = np.asarray(planned_attitudes_deg if planned_attitudes_deg is not None else np.zeros((0, 2)), dtype=float).reshape(-1, 2)
+    alpha_grid = np.unique(np.concatenate([alpha, np.round(planned[:, 0], decimals)]))
+    sigma_grid = np.unique(np.concatenate([sigma, np.round(planned[:, 1], decimals) % 360.0]))
     ia = np.searchsorted(alpha_grid, alpha)
     js = np.searchsorted(sigma_grid, sigma)
     shape = (alpha_grid.size, sigma_grid.size)

@@ -148,6 +148,22 @@ def test_bad_inputs_are_reported_and_the_rest_reduced(campaign_copy, tmp_path, c
     assert "clipped" in " ".join(str(v) for v in runs_ds["rejection_reason"].values)
 
 
+def test_an_unreadable_attitude_stays_on_the_grid_as_nan(campaign_copy, tmp_path):
+    # Regression with a reason: every wind-on at alpha 60 unreadable must leave an alpha 60
+    # row of NaN (its wind-off runs say it was planned), not a table without that row,
+    # which a flight would silently interpolate across.
+    for path in sorted((campaign_copy / "balance" / "runs").glob("*.h5")):
+        with h5py.File(path, "r") as h:
+            doomed = h.attrs["kind"] == "wind_on" and float(h.attrs["alpha_deg"]) == 60.0
+        if doomed:
+            path.write_bytes(b"lost")
+    assert main(["tables", "--raw", str(campaign_copy), "--out", str(tmp_path), "--no-plots"]) == 1
+    table = xr.open_dataset(tmp_path / "tables" / "coefficients.nc")
+    assert list(table.alpha.values) == [0, 30, 60, 90]
+    assert np.all(np.isnan(table["CD"].sel(alpha=60.0).values))
+    assert np.all(np.isfinite(table["CD"].sel(alpha=90.0).values))
+
+
 def test_missing_calibration_is_fatal_with_one_line(campaign_copy, tmp_path, capsys):
     (campaign_copy / "balance" / "calibration.toml").unlink()
     status = main(["tables", "--raw", str(campaign_copy), "--out", str(tmp_path)])

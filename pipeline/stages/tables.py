@@ -234,7 +234,8 @@ def reduce_balance_campaign(raw_dir, campaign: CampaignConfig, calibration: Bala
     if not records:
         raise RawDataError(Path(raw_dir) / "balance" / "runs", "no wind_on acquisition could be read")
     ds = runs_dataset(records, zero.times, zero.outputs, zero.run_ids, spectrum)
-    return ds, [headers[k].path for k in headers]
+    planned = [(h.alpha_deg, h.sigma_deg) for h in headers.values() if h.kind == "wind_off"]
+    return ds, [headers[k].path for k in headers], planned
 
 
 def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionParameters(), plots: bool = True, workers=None) -> StageReport:
@@ -243,7 +244,7 @@ def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionP
     report = StageReport("tables")
     campaign = read_campaign(raw_dir)
     calibration = read_calibration(raw_dir)
-    runs, log_paths = reduce_balance_campaign(raw_dir, campaign, calibration, parameters, report, workers=workers)
+    runs, log_paths, planned = reduce_balance_campaign(raw_dir, campaign, calibration, parameters, report, workers=workers)
     inputs = [raw_dir / "campaign.toml", raw_dir / "balance" / "calibration.toml", *log_paths]
     hashes = input_hashes(inputs, raw_dir)
     params = parameters.as_dict()
@@ -269,6 +270,7 @@ def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionP
         reference_length_m=model.reference_length_m,
         diameter_m=model.diameter_m,
         decimals=parameters.attitude_decimals,
+        planned_attitudes_deg=planned,
     )
     table.attrs.update(
         {
