@@ -9,9 +9,11 @@ OUT    ?= processed
 KICK   ?= kicks/paper-fig10.toml
 STAMP  := $(VENV)/.installed
 
-.PHONY: all venv demo tables psp trajectory test benchmark clean
+.PHONY: all venv demo tables psp trajectory qa test benchmark clean
 
-all: tables psp trajectory
+# Every stage in order; a stage whose inputs and parameters are unchanged is skipped.
+all: demo
+	$(PY) -m pipeline all --raw $(RAW) --out $(OUT) --kick $(KICK)
 
 venv: $(STAMP)
 
@@ -33,6 +35,9 @@ psp: demo
 
 trajectory: tables
 	$(PY) -m pipeline trajectory --tables $(OUT)/tables/coefficients.nc --kick $(KICK) --out $(OUT) --plots --sweep
+
+qa: tables psp trajectory
+	$(PY) -m pipeline qa --raw $(RAW) --out $(OUT)
 
 test: $(STAMP)
 	$(PY) -m pytest -q

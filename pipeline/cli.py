@@ -8,6 +8,7 @@ written, 2 the stage could not run).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -60,6 +61,31 @@ def _cmd_trajectory(args) -> int:
     return _finish(report)
 
 
+def _cmd_qa(args) -> int:
+    from .stages.qa import run_qa
+
+    return _finish(run_qa(args.raw, args.out))
+
+
+def _cmd_all(args) -> int:
+    from .stages.all import run_all, summary_lines
+
+    outcomes = run_all(args.raw, args.out, kick_path=args.kick, force=args.force)
+    for line in summary_lines(outcomes, args.raw, args.out):
+        print(line)
+    if any(o.status == "failed" for o in outcomes):
+        return EXIT_FATAL
+    return EXIT_INPUT_FAILED if any(o.failures for o in outcomes) else EXIT_OK
+
+
+def _cmd_info(args) -> int:
+    from .io.provenance_info import read_provenance
+
+    for key, value in read_provenance(args.file).items():
+        print(f"{key}: {value}")
+    return EXIT_OK
+
+
 def _finish(report) -> int:
     for line in report.failures:
         print(line, file=sys.stderr)
@@ -96,6 +122,21 @@ def build_parser() -> argparse.ArgumentParser:
     traj.add_argument("--sweep", action="store_true", help="also run the spin-rate x roll-angle sweep")
     traj.add_argument("--workers", type=int, default=None, help="processes for the sweep (default: all cores)")
     traj.set_defaults(func=_cmd_trajectory)
+    qa = sub.add_parser("qa", help="the QA report processed/qa/index.html from the products")
+    qa.add_argument("--raw", default="raw", help="campaign folder (default raw)")
+    qa.add_argument("--out", default="processed", help="products folder (default processed)")
+    qa.set_defaults(func=_cmd_qa)
+
+    everything = sub.add_parser("all", help="tables, psp, trajectory and qa; unchanged stages are skipped")
+    everything.add_argument("--raw", default="raw", help="campaign folder (default raw)")
+    everything.add_argument("--out", default="processed", help="products folder (default processed)")
+    everything.add_argument("--kick", default="kicks/paper-fig10.toml", help="kick file for the trajectory stage")
+    everything.add_argument("--force", action="store_true", help="run every stage even if unchanged")
+    everything.set_defaults(func=_cmd_all)
+
+    info = sub.add_parser("info", help="print the provenance of a product (NetCDF, JSON or PNG)")
+    info.add_argument("file")
+    info.set_defaults(func=_cmd_info)
     return parser
 
 
@@ -109,6 +150,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader (e.g. `| head`) went away: not an error of ours
+        sys.stdout = open(os.devnull, "w")
+        return EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -53,3 +53,11 @@ def small_psp_campaign(tmp_path_factory) -> Path:
     raw = tmp_path_factory.mktemp("small_psp") / "raw"
     write_demo_campaign(raw, psp=SMALL_PSP, balance=False)
     return raw
+
+
+@pytest.fixture(scope="session")
+def small_full_campaign(tmp_path_factory) -> Path:
+    """Balance and PSP together, small (for the whole-campaign command and the report)."""
+    raw = tmp_path_factory.mktemp("small_full") / "raw"
+    write_demo_campaign(raw, SMALL_BALANCE, psp=SMALL_PSP)
+    return raw

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -119,6 +120,10 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
         from ..qa import psp as figs
 
         qa = out_dir / "qa"
+        condition_hashes = {}
+        for ds in datasets.values():
+            condition_hashes.update(json.loads(ds.attrs["input_sha256"]))
+        prov = provenance_attrs("psp", condition_hashes, parameters.as_dict())
         for name, fig in figs.psp_figures(datasets, calibration, (t_k, p_pa, intensity)).items():
-            report.products.append(save_figure(fig, qa / f"{name}.png"))
+            report.products.append(save_figure(fig, qa / f"{name}.png", provenance=prov))
     return report

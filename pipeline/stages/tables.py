@@ -297,6 +297,7 @@ def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionP
     if plots:
         from ..qa.balance import balance_figures
 
+        prov = provenance_attrs("tables", hashes, params)
         for name, figure in balance_figures(runs, table).items():
-            report.products.append(save_figure(figure, out_dir / "qa" / f"{name}.png"))
+            report.products.append(save_figure(figure, out_dir / "qa" / f"{name}.png", provenance=prov))
     return report

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import sys
 from pathlib import Path
 
@@ -118,6 +119,8 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
     folder = out_dir / "trajectory"
     report.products.append(write_dataset_atomic(ds, folder / f"{kick.name}.nc"))
     summary = flight_summary(result)
+    prov = provenance_attrs("trajectory", hashes, {"kick": dataclasses.asdict(kick)})
+    summary["provenance"] = {k: (json.loads(v) if k in ("input_sha256", "parameters") else v) for k, v in prov.items()}
     report.products.append(write_json_atomic(summary, folder / f"{kick.name}.json"))
     report.figures.update({"hang_time_s": summary["hang_time_s"], "max_height_m": summary["max_height_m"], "lateral_deviation_m": summary["lateral_deviation_m"]})
     if plots:
@@ -125,9 +128,12 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
 
         _, no_cy = _flight_product(kick, no_cy_lookup, hashes, "C_Y set to zero")
         qa = out_dir / "qa"
-        report.products.append(save_figure(figs.side_and_top_views(ds, no_cy), qa / f"trajectory_{kick.name}_views.png"))
-        report.products.append(save_figure(figs.three_d_view(ds), qa / f"trajectory_{kick.name}_3d.png"))
-        report.products.append(save_figure(figs.angles_against_time(ds), qa / f"trajectory_{kick.name}_angles.png"))
+        for suffix, fig in (
+            ("views", figs.side_and_top_views(ds, no_cy)),
+            ("3d", figs.three_d_view(ds)),
+            ("angles", figs.angles_against_time(ds)),
+        ):
+            report.products.append(save_figure(fig, qa / f"trajectory_{kick.name}_{suffix}.png", provenance=prov))
     if sweep:
         sweep_ds = run_spin_sweep(kick, lookup, no_cy_lookup, workers=workers)
         sweep_ds.attrs.update(
@@ -145,7 +151,7 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
         if plots:
             from ..qa.trajectory import spin_sweep_figure
 
-            report.products.append(save_figure(spin_sweep_figure(sweep_ds), out_dir / "qa" / "trajectory_spin_sweep.png"))
+            report.products.append(save_figure(spin_sweep_figure(sweep_ds), out_dir / "qa" / "trajectory_spin_sweep.png", provenance=prov))
     return report
 
 

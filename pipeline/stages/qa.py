@@ -1,0 +1,139 @@
+"""The QA stage: ``processed/qa/index.html`` from the products of the other stages."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..balance.reduce import FLAG_CAPACITY, FLAG_REJECTED
+from ..errors import PipelineError
+from ..io.campaign import read_campaign
+from ..io.kick import write_text_atomic
+from ..io.netcdf import read_dataset
+from ..qa.report import Figure, Section, render_report
+from .report import StageReport
+
+CAPTIONS = {
+    "balance_zero_drift": ("Electrical zero drift", "Each bridge's zero over the session, from the no-load acquisitions. Good: a few micro-V/V, smooth, with no-load acquisitions at the start and the end (the reduction interpolates linearly between them)."),
+    "balance_calibration": ("Calibration convergence and spikes", "AIAA R-091 iterations per wind-on run and spikes replaced. Good: a handful of iterations everywhere, no rejected runs, a few spikes at most."),
+    "balance_spectra": ("Wind-on load spectra", "Power spectra of D, L, Y, M of one wind-on run. Good: a broad shedding hump near St 0.2 on the diameter, a narrow mount-mode peak, mains lines, and nothing unexplained near 0 Hz."),
+    "balance_cy_vs_sigma": ("Side force against lace angle (paper Fig. 2)", "C_Y against sigma at each alpha with standard errors. Good: C_Y about 0 at alpha 0, one cycle per turn at 30 deg, a fragmented curve at 60 and four cycles at 90 (the four seams)."),
+    "balance_coefficients_vs_alpha": ("Coefficients against angle of attack", "Sigma-mean C_D, C_L, C_M, C_Y with standard errors and the spread over sigma. Good: smooth curves, C_L and C_M near 0 at 0 and 90 deg, C_D rising with alpha, error bars much smaller than the spread."),
+    "psp_calibration": ("Paint calibration", "Chamber data I_ref/I against P/P_ref per temperature with the fitted A(T) + B(T) P/P_ref. Good: straight parallel-ish lines, residuals of order 1e-3 without a trend."),
+    "psp_registration": ("Registration residuals", "Marker residuals after mapping wind-on onto wind-off through the model (vectors magnified). Good: RMS well under 1 px, no systematic pattern."),
+    "psp_taps": ("Pressure taps", "Tap pressure against PSP pressure around each tap, before and after the in-situ correction. Good: after the correction the points lie on the line within a few tens of Pa."),
+    "psp_cp_fig5_alpha90": ("C_P at alpha 90 deg (paper Fig. 5)", "Smooth ellipsoid and lace angles 0, 30, 60 deg on the paper's scale (-2.5 to 1.0). Good: a stagnation line in red, and a deep low-pressure region beside the seam only at sigma 60."),
+    "psp_cp_fig6_sigma60": ("C_P at sigma 60 deg (paper Fig. 6)", "Angles of attack 0, 30, 60 deg. Good: low pressure beside the seam at alpha 60 only."),
+    "trajectory_spin_sweep": ("Spin sweep", "Lateral deviation at landing against spin rate, one line per initial roll angle, and the seam side force's own share. Good (the paper's claim): the spread over roll grows for the slowest spins."),
+}
+TRAJECTORY_CAPTIONS = {
+    "views": ("Side and top views (paper Fig. 10)", "Height and lateral position against down-field distance, with the seam side force and with C_Y set to zero. Good: hang time near 4.2 s and maximum height near 21.2 m for the paper's kick."),
+    "3d": ("Flight in 3-D", "The path with the ball's long axis drawn along it. Good: a smooth path, the ball turning over as it flies."),
+    "angles": ("Angles along the flight", "Angle of attack, lace angle and C_Y against time. Good: alpha and sigma continuous (sigma wraps at 360), C_Y within the table's range."),
+}
+
+
+def _figure(qa_dir: Path, stem: str, title: str, caption: str, section: Section, make_hint: str):
+    if (qa_dir / f"{stem}.png").exists():
+        section.figures.append(Figure(f"{stem}.png", title, caption))
+    else:
+        section.missing.append(f"{title}: not produced ({stem}.png missing; {make_hint}).")
+
+
+def _fmt(value, digits=3):
+    try:
+        return f"{float(value):.{digits}g}"
+    except (TypeError, ValueError):
+        return str(value)
+
+
+def run_qa(raw_dir, out_dir) -> StageReport:
+    """Write ``OUT/qa/index.html`` from what the other stages produced."""
+    raw_dir, out_dir = Path(raw_dir), Path(out_dir)
+    qa_dir = out_dir / "qa"
+    report = StageReport("qa")
+    try:
+        campaign = read_campaign(raw_dir)
+        name, model = campaign.name, campaign.model
+    except PipelineError as exc:
+        report.fail(str(exc))
+        name, model = raw_dir.name, None
+    overview = Section("Campaign and conditions")
+    if model is not None:
+        overview.tables.append(
+            ("Model (full-size ball)", ["length [m]", "diameter [m]", "S [m^2]", "l [m]", "mass [kg]"],
+             [[model.length_m, model.diameter_m, model.reference_area_m2, model.reference_length_m, model.mass_kg]])
+        )
+    balance = Section("Balance health")
+    coefficients = Section("Aerodynamic coefficients")
+    psp = Section("Pressure-sensitive paint")
+    flight = Section("Trajectory")
+
+    runs_path, table_path = out_dir / "balance" / "runs.nc", out_dir / "tables" / "coefficients.nc"
+    if runs_path.exists() and table_path.exists():
+        runs, table = read_dataset(runs_path), read_dataset(table_path)
+        flags = runs["flags"].values.astype(int)
+        rejected = (flags & FLAG_REJECTED) != 0
+        overview.tables.append(
+            ("Balance campaign", ["wind-on runs", "reduced", "rejected", "over capacity", "no-load zeros", "alpha values [deg]", "sigma values", "grid points without a valid run"],
+             [[runs.sizes["run"], int((~rejected).sum()), int(rejected.sum()), int(((flags & FLAG_CAPACITY) != 0).sum()), runs.sizes["zero_run"],
+               " ".join(f"{a:g}" for a in table["alpha"].values), table.sizes["sigma"], int(np.isnan(table["CD"].values).sum())]])
+        )
+        if rejected.any():
+            balance.tables.append(
+                ("Rejected runs", ["run", "alpha [deg]", "sigma [deg]", "reason"],
+                 [[runs["run_id"].values[k], _fmt(runs["alpha"].values[k]), _fmt(runs["sigma"].values[k]), runs["rejection_reason"].values[k]] for k in np.flatnonzero(rejected)])
+            )
+        else:
+            balance.intro = "<span class='ok'>No wind-on run was rejected.</span>"
+    else:
+        balance.missing.append("No balance products (run make tables).")
+    for stem in ("balance_zero_drift", "balance_calibration", "balance_spectra"):
+        _figure(qa_dir, stem, *CAPTIONS[stem], balance, "run make tables")
+    for stem in ("balance_cy_vs_sigma", "balance_coefficients_vs_alpha"):
+        _figure(qa_dir, stem, *CAPTIONS[stem], coefficients, "run make tables")
+
+    psp_files = sorted((out_dir / "psp").glob("*.nc"))
+    if psp_files:
+        rows = []
+        for path in psp_files:
+            a = read_dataset(path).attrs
+            rows.append([a.get("condition"), _fmt(a.get("alpha_deg")), _fmt(a.get("sigma_deg")), a.get("surface"), f"{a.get('registration_rms_px', np.nan):.3f}",
+                         a.get("valid_pixels"), f"{a.get('tap_residual_rms_before_pa', np.nan):.0f}", f"{a.get('tap_residual_rms_after_pa', np.nan):.0f}", a.get("tap_correction")])
+        overview.tables.append(("PSP conditions", ["condition", "alpha [deg]", "sigma [deg]", "surface", "registration RMS [px]", "valid pixels", "tap RMS before [Pa]", "tap RMS after [Pa]", "correction"], rows))
+        report.figures["psp_conditions"] = len(psp_files)
+    else:
+        psp.missing.append("No PSP products (run make psp, with a campaign that has PSP data).")
+    for stem in ("psp_calibration", "psp_registration", "psp_taps", "psp_cp_fig5_alpha90", "psp_cp_fig6_sigma60"):
+        _figure(qa_dir, stem, *CAPTIONS[stem], psp, "run make psp")
+
+    summaries = sorted((out_dir / "trajectory").glob("*.json"))
+    if summaries:
+        rows = []
+        for path in summaries:
+            s = json.loads(path.read_text())
+            rows.append([s["name"], f"{s['hang_time_s']:.3f}", f"{s['max_height_m']:.2f}", " ".join(f"{v:.1f}" for v in s["landing_position_m"]), f"{s['range_m']:.2f}", f"{s['lateral_deviation_m']:+.2f}"])
+            for stem_part, (title, caption) in TRAJECTORY_CAPTIONS.items():
+                _figure(qa_dir, f"trajectory_{s['name']}_{stem_part}", f"{title}: {s['name']}", caption, flight, "run make trajectory")
+        flight.tables.append(("Kicks (paper Fig. 10: hang time 4.2 s, maximum height 21.2 m)", ["kick", "hang time [s]", "max height [m]", "landing X, Y [m]", "range [m]", "lateral [m]"], rows))
+    else:
+        flight.missing.append("No trajectory products (run make trajectory).")
+    sweep = out_dir / "trajectory" / "spin_sweep.csv"
+    if sweep.exists():
+        with open(sweep, newline="") as handle:
+            rows = list(csv.reader(handle))
+        flight.tables.append(("Spin sweep: lateral deviation at landing over the initial roll angle", rows[0], rows[1:]))
+    _figure(qa_dir, "trajectory_spin_sweep", *CAPTIONS["trajectory_spin_sweep"], flight, "run make trajectory (it runs the sweep)")
+
+    page = render_report(
+        f"QA report: campaign '{name}'",
+        f"raw data {raw_dir} -> products {out_dir}; read this page before trusting the campaign",
+        [overview, balance, coefficients, psp, flight],
+    )
+    report.products.append(write_text_atomic(page, qa_dir / "index.html"))
+    report.figures["figures_on_page"] = sum(len(s.figures) for s in (balance, coefficients, psp, flight))
+    report.figures["missing_on_page"] = sum(len(s.missing) for s in (balance, coefficients, psp, flight))
+    return report
