@@ -94,6 +94,12 @@ def _finish(report) -> int:
     return EXIT_OK if report.ok else EXIT_INPUT_FAILED
 
 
+def _with_raw_and_out(parser):
+    parser.add_argument("--raw", default="raw", help="campaign folder (default raw)")
+    parser.add_argument("--out", default="processed", help="products folder (default processed)")
+    return parser
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m pipeline", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"rugby-tunnel-pipeline {__version__}")
@@ -108,9 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
         ("tables", "balance logs -> runs.nc and the alpha-sigma coefficient table", _cmd_tables),
         ("psp", "PSP conditions -> C_P maps (one NetCDF per condition)", _cmd_psp),
     ):
-        stage = sub.add_parser(name, help=help_text)
-        stage.add_argument("--raw", default="raw", help="campaign folder (default raw)")
-        stage.add_argument("--out", default="processed", help="products folder (default processed)")
+        stage = _with_raw_and_out(sub.add_parser(name, help=help_text))
         stage.add_argument("--no-plots", action="store_true", help="write the products only, no QA figures")
         stage.set_defaults(func=func)
 
@@ -122,14 +126,10 @@ def build_parser() -> argparse.ArgumentParser:
     traj.add_argument("--sweep", action="store_true", help="also run the spin-rate x roll-angle sweep")
     traj.add_argument("--workers", type=int, default=None, help="processes for the sweep (default: all cores)")
     traj.set_defaults(func=_cmd_trajectory)
-    qa = sub.add_parser("qa", help="the QA report processed/qa/index.html from the products")
-    qa.add_argument("--raw", default="raw", help="campaign folder (default raw)")
-    qa.add_argument("--out", default="processed", help="products folder (default processed)")
+    qa = _with_raw_and_out(sub.add_parser("qa", help="the QA report processed/qa/index.html from the products"))
     qa.set_defaults(func=_cmd_qa)
 
-    everything = sub.add_parser("all", help="tables, psp, trajectory and qa; unchanged stages are skipped")
-    everything.add_argument("--raw", default="raw", help="campaign folder (default raw)")
-    everything.add_argument("--out", default="processed", help="products folder (default processed)")
+    everything = _with_raw_and_out(sub.add_parser("all", help="tables, psp, trajectory and qa; unchanged stages are skipped"))
     everything.add_argument("--kick", default="kicks/paper-fig10.toml", help="kick file for the trajectory stage")
     everything.add_argument("--force", action="store_true", help="run every stage even if unchanged")
     everything.set_defaults(func=_cmd_all)
