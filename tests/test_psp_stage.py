@@ -118,3 +118,22 @@ def test_markers_taps_and_calibration_failures(small_psp_campaign, tmp_path, cap
     status = main(["psp", "--raw", str(raw), "--out", str(tmp_path / "out"), "--no-plots"])
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert status == 2 and len(err) == 1 and "paint_calibration.csv" in err[0] and "cannot be fitted" in err[0]
+
+
+def test_without_a_nominal_pose_a_2d_registration_is_used(small_psp_campaign, tmp_path):
+    # raw-format.md allows a condition without [camera_pose]: then a homography fitted to
+    # the markers of both images registers wind-on onto wind-off (less exact than 3-D on a
+    # curved model, but within the same limit here, where the motion is about a pixel).
+    raw = tmp_path / "raw"
+    shutil.copytree(small_psp_campaign, raw)
+    meta = raw / "psp" / "conditions" / "a90_s60" / "meta.toml"
+    text = meta.read_text()
+    start = text.index("[camera_pose]")
+    end = text.index("[[taps]]")
+    meta.write_text(text[:start] + text[end:])
+    assert main(["psp", "--raw", str(raw), "--out", str(tmp_path / "out"), "--no-plots"]) == 0
+    ds = xr.open_dataset(tmp_path / "out" / "psp" / "a90_s60.nc")
+    assert ds.attrs["registration_method"].startswith("2-D")
+    assert ds.attrs["registration_rms_px"] < 0.5
+    error = np.where(ds["mask"].values > 0, ds["cp"].values - _truth(raw, "a90_s60"), np.nan)
+    assert _block_rms(error) < 0.3

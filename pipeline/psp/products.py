@@ -47,11 +47,9 @@ def condition_dataset(result: ConditionResult, *, condition_id, alpha_deg, sigma
     ds["tap_residual_before"] = ("tap", result.taps.residual_before_pa, {"long_name": "tap minus PSP pressure before the in-situ correction", "units": "Pa"})
     ds["tap_residual_after"] = ("tap", result.taps.residual_after_pa, {"long_name": "tap minus PSP pressure after the in-situ correction", "units": "Pa"})
     n_markers = len(result.registration_residual_px)
-    common = np.intersect1d(result.off_fit.marker_ids, result.on_fit.marker_ids)
     ds = ds.assign_coords(marker=("marker", np.arange(n_markers, dtype=np.int32), {"long_name": "marker seen in both images"}))
-    ds["marker_index"] = ("marker", common.astype(np.int32), {"long_name": "row of the marker in markers.csv (from 0)"})
-    off_lookup = {int(k): i for i, k in enumerate(result.off_fit.marker_ids)}
-    off_px = np.array([result.off_fit.detected_px[off_lookup[int(k)]] for k in common]).reshape(-1, 2)
+    ds["marker_index"] = ("marker", result.marker_ids.astype(np.int32), {"long_name": "row of the marker in markers.csv (from 0; -1 unknown)"})
+    off_px = np.asarray(result.marker_off_px, dtype=float).reshape(-1, 2)
     ds["marker_x"] = ("marker", off_px[:, 0], {"long_name": "marker centroid column, wind-off (pixel)", "units": "1"})
     ds["marker_y"] = ("marker", off_px[:, 1], {"long_name": "marker centroid row, wind-off (pixel)", "units": "1"})
     ds["registration_residual_x"] = ("marker", result.registration_residual_px[:, 0], {"long_name": "registered wind-on minus wind-off marker column (pixel)", "units": "1"})
@@ -59,6 +57,17 @@ def condition_dataset(result: ConditionResult, *, condition_id, alpha_deg, sigma
     disp = np.nanmedian(result.registration.displacement_px[result.mask], axis=0) if result.mask.any() else np.array([np.nan, np.nan])
     rms_after = float(np.sqrt(np.nanmean(result.taps.residual_after_pa**2))) if n_taps else np.nan
     rms_before = float(np.sqrt(np.nanmean(result.taps.residual_before_pa**2))) if n_taps else np.nan
+    if result.off_fit is not None:
+        ds.attrs.update(
+            {
+                "wind_off_pose_rms_px": round(result.off_fit.rms_px, 6),
+                "wind_on_pose_rms_px": round(result.on_fit.rms_px, 6),
+                "wind_off_rvec": [float(v) for v in result.off_fit.pose.rvec],
+                "wind_off_tvec_m": [float(v) for v in result.off_fit.pose.tvec_m],
+                "wind_on_rvec": [float(v) for v in result.on_fit.pose.rvec],
+                "wind_on_tvec_m": [float(v) for v in result.on_fit.pose.tvec_m],
+            }
+        )
     ds.attrs.update(
         {
             "condition": condition_id,
@@ -67,13 +76,8 @@ def condition_dataset(result: ConditionResult, *, condition_id, alpha_deg, sigma
             "surface": surface,
             "registration_rms_px": round(result.registration_rms_px, 6),
             "registration_markers": int(n_markers),
-            "wind_off_pose_rms_px": round(result.off_fit.rms_px, 6),
-            "wind_on_pose_rms_px": round(result.on_fit.rms_px, 6),
+            "registration_method": result.registration_method,
             "model_motion_median_px": [round(float(v), 6) for v in disp],
-            "wind_off_rvec": [float(v) for v in result.off_fit.pose.rvec],
-            "wind_off_tvec_m": [float(v) for v in result.off_fit.pose.tvec_m],
-            "wind_on_rvec": [float(v) for v in result.on_fit.pose.rvec],
-            "wind_on_tvec_m": [float(v) for v in result.on_fit.pose.tvec_m],
             "tap_correction": result.taps.kind,
             "tap_correction_offset_pa": result.taps.offset_pa,
             "tap_correction_gain": result.taps.gain,

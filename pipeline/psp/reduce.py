@@ -11,7 +11,7 @@ from ..config import PspParameters
 from .calibration import PaintCalibration, stern_volmer_pressure
 from .geometry import Pose
 from .insitu import TapCorrection, fit_tap_correction
-from .markers import PoseFit, find_dark_features, refine_pose
+from .markers import PoseFit, find_dark_features, match_markers, refine_pose
 from .registration import Registration, register_wind_on, registration_residuals
 
 
@@ -28,7 +28,7 @@ class ConditionInputs:
     on: np.ndarray
     off_max: np.ndarray
     on_max: np.ndarray
-    nominal_pose: Pose
+    nominal_pose: Pose | None
     p_static_pa: float
     q_pa: float
     p_wind_off_pa: float
@@ -44,38 +44,90 @@ class ConditionResult:
     mask: np.ndarray
     pressure_pa: np.ndarray
     ratio: np.ndarray
-    off_fit: PoseFit
-    on_fit: PoseFit
+    off_fit: PoseFit | None
+    on_fit: PoseFit | None
     registration: Registration
     registration_residual_px: np.ndarray
     registration_rms_px: float
     taps: TapCorrection
     mask_counts: dict
+    marker_off_px: np.ndarray
+    marker_ids: np.ndarray
+    registration_method: str
+
+
+@dataclass(frozen=True)
+class _Registered:
+    reg: Registration
+    model: np.ndarray  # pixels on the model
+    edge: np.ndarray  # silhouette edges (oblique views)
+    residual: np.ndarray  # (m, 2) marker residuals [px]
+    off_px: np.ndarray  # (m, 2) those markers in the wind-off image
+    marker_ids: np.ndarray  # (m,) rows of markers.csv, -1 where unknown
+    off_fit: PoseFit | None
+    on_fit: PoseFit | None
+    method: str
+
+
+def _register_3d(off_features, on_features, on, inputs, camera_matrix, distortion, markers_b, semi_axes_m, parameters) -> _Registered:
+    off_fit = refine_pose(off_features.centroids, markers_b, inputs.nominal_pose, camera_matrix, distortion, semi_axes_m, min_markers=parameters.min_markers)
+    on_fit = refine_pose(on_features.centroids, markers_b, off_fit.pose, camera_matrix, distortion, semi_axes_m, search_px=10.0, min_markers=parameters.min_markers)
+    common, i_off, i_on = np.intersect1d(off_fit.marker_ids, on_fit.marker_ids, return_indices=True)
+    if common.size < parameters.min_markers:
+        raise ConditionError(f"only {common.size} markers seen in both wind-off and wind-on images")
+    off_px = off_fit.detected_px[i_off]
+    residual = registration_residuals(on_fit.detected_px[i_on], off_px, on_fit.pose, off_fit.pose, camera_matrix, distortion, semi_axes_m)
+    reg = register_wind_on(on, off_fit.pose, on_fit.pose, camera_matrix, distortion, semi_axes_m)
+    model = np.isfinite(reg.body_points[..., 0])
+    edge = model & ~(reg.cos_view >= parameters.min_cos_view)
+    return _Registered(reg, model, edge, residual, off_px, common, off_fit, on_fit, "3-D through the ellipsoid and the refined poses")
+
+
+def _register_2d(off_features, on_features, on, parameters) -> _Registered:
+    """Without a nominal pose: a homography fitted to the markers of both images."""
+    pairs, _ = match_markers(on_features.centroids, off_features.centroids, gate_px=3.0, search_px=15.0)
+    if len(pairs) < max(parameters.min_markers, 4):
+        raise ConditionError(f"only {len(pairs)} markers matched between wind-off and wind-on; a 2-D registration needs {max(parameters.min_markers, 4)}")
+    on_px = on_features.centroids[pairs[:, 0]]
+    off_px = off_features.centroids[pairs[:, 1]]
+    homography, _ = cv2.findHomography(on_px, off_px, cv2.RANSAC, 1.0)
+    if homography is None:
+        raise ConditionError("no homography fits the markers")
+    h, w = on.shape
+    registered = cv2.warpPerspective(np.asarray(on, np.float32), homography, (w, h), flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+    yy, xx = np.mgrid[0:h, 0:w]
+    grid = np.column_stack([xx.ravel(), yy.ravel()]).astype(np.float64).reshape(-1, 1, 2)
+    source = cv2.perspectiveTransform(grid, np.linalg.inv(homography)).reshape(h, w, 2)
+    displacement = source - np.stack([xx, yy], axis=-1)
+    residual = cv2.perspectiveTransform(on_px.reshape(-1, 1, 2), homography).reshape(-1, 2) - off_px
+    model = off_features.model_region
+    edge = model & ~cv2.erode(model.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
+    nan3 = np.full((h, w, 3), np.nan)
+    reg = Registration(registered.astype(np.float64), nan3, np.full((h, w), np.nan), displacement)
+    return _Registered(reg, model, edge, residual, off_px, np.full(len(pairs), -1), None, None, "2-D homography fitted to the markers")
 
 
 def reduce_condition(inputs: ConditionInputs, camera_matrix, distortion, markers_b, semi_axes_m, calibration: PaintCalibration, parameters: PspParameters) -> ConditionResult:
-    """Dark subtraction, markers, poses, 3-D registration, ratio, pressure, taps, mask."""
+    """Dark subtraction, markers, registration (3-D with a nominal pose, else 2-D), ratio,
+    pressure, taps, mask."""
     off = inputs.off - inputs.dark
     on = inputs.on - inputs.dark
     lo, hi = parameters.marker_area_px
     features_off = find_dark_features(off, min_area_px=lo, max_area_px=hi)
     features_on = find_dark_features(on, min_area_px=lo, max_area_px=hi)
     try:
-        off_fit = refine_pose(features_off.centroids, markers_b, inputs.nominal_pose, camera_matrix, distortion, semi_axes_m, min_markers=parameters.min_markers)
-        on_fit = refine_pose(features_on.centroids, markers_b, off_fit.pose, camera_matrix, distortion, semi_axes_m, search_px=10.0, min_markers=parameters.min_markers)
-    except ValueError as exc:
+        if inputs.nominal_pose is not None:
+            done = _register_3d(features_off, features_on, on, inputs, camera_matrix, distortion, markers_b, semi_axes_m, parameters)
+        else:
+            done = _register_2d(features_off, features_on, on, parameters)
+    except ValueError as exc:  # PoseError, ConditionError
         raise ConditionError(str(exc)) from None
-    common, i_off, i_on = np.intersect1d(off_fit.marker_ids, on_fit.marker_ids, return_indices=True)
-    if common.size < parameters.min_markers:
-        raise ConditionError(f"only {common.size} markers seen in both wind-off and wind-on images")
-    residual = registration_residuals(on_fit.detected_px[i_on], off_fit.detected_px[i_off], on_fit.pose, off_fit.pose, camera_matrix, distortion, semi_axes_m)
+    residual = done.residual
     rms = float(np.sqrt(np.nanmean(np.sum(residual**2, axis=1))))
     if not rms <= parameters.registration_limit_px:
         raise ConditionError(f"registration RMS {rms:.2f} px exceeds the limit of {parameters.registration_limit_px:g} px")
-    reg = register_wind_on(on, off_fit.pose, on_fit.pose, camera_matrix, distortion, semi_axes_m)
+    reg, model, oblique = done.reg, done.model, done.edge
 
-    model = np.isfinite(reg.body_points[..., 0])
-    oblique = model & ~(reg.cos_view >= parameters.min_cos_view)
     # Unpainted features of either image, carried into the wind-off frame for the wind-on ones.
     dark_on = cv2.remap(features_on.dark_mask.astype(np.float32), *_maps(reg), cv2.INTER_NEAREST, borderValue=0) > 0.5
     dark = model & (features_off.dark_mask | dark_on)
@@ -106,7 +158,9 @@ def reduce_condition(inputs: ConditionInputs, camera_matrix, distortion, markers
         "saturated": int(saturated.sum()),
         "dim": int(dim.sum()),
     }
-    return ConditionResult(cp, valid, pressure, ratio, off_fit, on_fit, reg, residual, rms, tap_fit, counts)
+    return ConditionResult(
+        cp, valid, pressure, ratio, done.off_fit, done.on_fit, reg, residual, rms, tap_fit, counts, done.off_px, done.marker_ids, done.method
+    )
 
 
 def _maps(reg: Registration):

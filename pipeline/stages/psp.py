@@ -27,8 +27,6 @@ def _condition_inputs(meta, shape):
     dark = mean_stack(meta.frames["dark"], shape=shape).mean if meta.frames["dark"] else np.zeros(shape)
     off = mean_stack(meta.frames["off"], shape=shape)
     on = mean_stack(meta.frames["on"], shape=shape)
-    if meta.rvec is None:
-        raise RawDataError(meta.folder / "meta.toml", "no [camera_pose]: the 3-D registration needs a nominal pose")
     xy = np.array([[t.x_px, t.y_px] for t in meta.taps]).reshape(-1, 2)
     h, w = shape
     outside = [t.name for t in meta.taps if not (0 <= t.x_px < w and 0 <= t.y_px < h)]
@@ -40,7 +38,7 @@ def _condition_inputs(meta, shape):
         on=on.mean,
         off_max=off.maximum,
         on_max=on.maximum,
-        nominal_pose=Pose(np.array(meta.rvec), np.array(meta.tvec_m)),
+        nominal_pose=Pose(np.array(meta.rvec), np.array(meta.tvec_m)) if meta.rvec is not None else None,
         p_static_pa=meta.p_static_pa,
         q_pa=meta.q_pa,
         p_wind_off_pa=meta.p_wind_off_pa,
