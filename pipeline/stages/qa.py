@@ -11,7 +11,7 @@ import numpy as np
 from ..balance.reduce import FLAG_CAPACITY, FLAG_REJECTED
 from ..errors import PipelineError
 from ..io.campaign import read_campaign
-from ..io.kick import write_text_atomic
+from ..io.text import write_text_atomic
 from ..io.netcdf import read_dataset
 from ..qa.report import Figure, Section, render_report
 from .report import StageReport

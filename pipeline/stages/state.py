@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 
 from .. import __version__
-from ..io.kick import write_json_atomic
+from ..io.text import write_json_atomic
 from ..provenance import file_sha256
 
 STATE_FILE = ".pipeline-state.json"

@@ -14,7 +14,8 @@ from tqdm import tqdm
 from ..config import KickConfig
 from ..errors import ProductError
 from ..io.figures import save_figure
-from ..io.kick import read_kick, write_json_atomic, write_text_atomic
+from ..io.kick import read_kick
+from ..io.text import write_json_atomic, write_text_atomic
 from ..io.netcdf import read_dataset, write_dataset_atomic
 from ..provenance import cf_global_attrs, file_sha256, provenance_attrs
 from ..tables import validate_coefficient_table
