@@ -137,3 +137,15 @@ def test_without_a_nominal_pose_a_2d_registration_is_used(small_psp_campaign, tm
     assert ds.attrs["registration_rms_px"] < 0.5
     error = np.where(ds["mask"].values > 0, ds["cp"].values - _truth(raw, "a90_s60"), np.nan)
     assert _block_rms(error) < 0.3
+
+
+def test_body_surface_grid_puts_stagnation_at_sigma(reduced):
+    # The grid's azimuth is measured from the lace so that the cross-flow stagnation line
+    # lies at azimuth = sigma (conventions.md); at alpha 90 the C_P maximum must be there.
+    _, out = reduced
+    for condition, sigma in (("a90_s60", 60.0), ("a90_s00", 0.0)):
+        ds = xr.open_dataset(out / "psp" / f"{condition}.nc")
+        middle = ds["cp_surface"].sel(axial=slice(-0.3, 0.3)).mean("axial")
+        peak = float(middle["azimuth"].values[int(np.nanargmax(middle.values))])
+        assert abs((peak - sigma + 180.0) % 360.0 - 180.0) < 15.0, (condition, peak)
+        assert float(middle.max()) > 0.8

@@ -6,9 +6,12 @@ import numpy as np
 import xarray as xr
 
 from .reduce import ConditionResult
+from .surface_grid import surface_grid_cp
 
 
-def condition_dataset(result: ConditionResult, *, condition_id, alpha_deg, sigma_deg, surface, tap_names, taps_xy_px, taps_p_pa, calibration) -> xr.Dataset:
+def condition_dataset(
+    result: ConditionResult, *, condition_id, alpha_deg, sigma_deg, surface, tap_names, taps_xy_px, taps_p_pa, calibration, semi_axes_m=None
+) -> xr.Dataset:
     h, w = result.cp.shape
     ds = xr.Dataset(
         coords={
@@ -36,6 +39,17 @@ def condition_dataset(result: ConditionResult, *, condition_id, alpha_deg, sigma
         np.where(result.mask, result.ratio, np.nan).astype(np.float32),
         {"long_name": "dark-subtracted wind-off over registered wind-on intensity", "units": "1"},
     )
+    if semi_axes_m is not None and np.isfinite(result.registration.body_points[..., 0]).any():
+        axial, azimuth, grid = surface_grid_cp(np.where(result.mask, result.cp, np.nan), result.registration.body_points, semi_axes_m)
+        ds = ds.assign_coords(
+            axial=("axial", axial, {"long_name": "axial position on the model, x_b over the semi-length", "units": "1"}),
+            azimuth=("azimuth", azimuth, {"long_name": "azimuth from the lace; the cross-flow stagnation line is at azimuth = sigma", "units": "degree"}),
+        )
+        ds["cp_surface"] = (
+            ("axial", "azimuth"),
+            grid.astype(np.float32),
+            {"long_name": "pressure coefficient on the body-surface grid (bin mean of valid pixels)", "units": "1"},
+        )
     n_taps = len(tap_names)
     ds = ds.assign_coords(tap=("tap", np.arange(n_taps, dtype=np.int32), {"long_name": "pressure tap index"}))
     ds["tap_name"] = ("tap", np.array(tap_names, dtype=object), {"long_name": "pressure tap name"})

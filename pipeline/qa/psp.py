@@ -122,6 +122,37 @@ def tap_comparison(datasets):
     return fig
 
 
+def surface_maps(datasets):
+    """C_P unwrapped onto the body surface (azimuth from the lace x axial position)."""
+    items = [d for d in datasets if "cp_surface" in d]
+    if not items:
+        return None
+    cols = min(4, len(items))
+    rows = int(np.ceil(len(items) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.3 * rows + 0.8), squeeze=False, sharex=True, sharey=True)
+    cmap = plt.get_cmap("jet").with_extremes(bad="0.85")
+    image = None
+    for k, ax in enumerate(axes.flat):
+        if k >= len(items):
+            ax.set_visible(False)
+            continue
+        ds = items[k]
+        az, ax_pos = ds["azimuth"].values, ds["axial"].values
+        image = ax.pcolormesh(az, ax_pos, ds["cp_surface"].values, cmap=cmap, vmin=CP_RANGE[0], vmax=CP_RANGE[1], shading="nearest")
+        for seam in (0, 90, 180, 270):
+            ax.axvline(seam, color="k", lw=0.6, ls=":")
+        ax.axvline(ds.attrs["sigma_deg"] % 360, color="w", lw=1.2, ls="--")
+        ax.set_title(_label(ds), fontsize=9)
+        ax.set_xticks([0, 90, 180, 270, 360])
+        if k % cols == 0:
+            ax.set_ylabel("axial position x_b / a [-]")
+        if k >= len(items) - cols:
+            ax.set_xlabel("azimuth from the lace [deg]")
+    fig.colorbar(image, ax=axes.ravel().tolist(), label="pressure coefficient C_P [-]", shrink=0.85)
+    fig.suptitle("C_P on the body surface (dotted: seams; dashed white: cross-flow stagnation line at azimuth = sigma; grey: not seen)")
+    return fig
+
+
 def psp_figures(datasets: dict, calibration, chamber) -> dict:
     """Every PSP QA figure, by file stem."""
     items = list(datasets.values())
@@ -134,6 +165,9 @@ def psp_figures(datasets: dict, calibration, chamber) -> dict:
     fig6.sort(key=lambda d: d.attrs["alpha_deg"])
     if fig6:
         figures["psp_cp_fig6_sigma60"] = cp_maps(fig6, "C_P at sigma 60 deg against angle of attack (cf. paper Fig. 6): low pressure at alpha 60 only")
+    surface = surface_maps(items)
+    if surface is not None:
+        figures["psp_cp_surface"] = surface
     figures["psp_calibration"] = calibration_curves(calibration, chamber)
     figures["psp_registration"] = registration_vectors(items)
     figures["psp_taps"] = tap_comparison(items)

@@ -95,6 +95,7 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
             taps_xy_px=inputs.taps_xy_px,
             taps_p_pa=inputs.taps_p_pa,
             calibration=calibration,
+            semi_axes_m=semi_axes,
         )
         frames = [p for kind in ("dark", "off", "on") for p in meta.frames[kind]]
         hashes = input_hashes(shared_inputs + [folder / "meta.toml"] + frames, raw_dir)

@@ -26,6 +26,7 @@ CAPTIONS = {
     "psp_registration": ("Registration residuals", "Marker residuals after mapping wind-on onto wind-off through the model (vectors magnified). Good: RMS well under 1 px, no systematic pattern."),
     "psp_taps": ("Pressure taps", "Tap pressure against PSP pressure around each tap, before and after the in-situ correction. Good: after the correction the points lie on the line within a few tens of Pa."),
     "psp_cp_fig5_alpha90": ("C_P at alpha 90 deg (paper Fig. 5)", "Smooth ellipsoid and lace angles 0, 30, 60 deg on the paper's scale (-2.5 to 1.0). Good: a stagnation line in red, and a deep low-pressure region beside the seam only at sigma 60."),
+    "psp_cp_surface": ("C_P on the body surface", "Every condition unwrapped onto azimuth from the lace and axial position, so conditions can be compared on the body itself. Good: the stagnation region centred on the dashed line (azimuth = sigma), and at alpha 90 / sigma 60 a low-pressure band just beyond the seam that stands 60 deg from it."),
     "psp_cp_fig6_sigma60": ("C_P at sigma 60 deg (paper Fig. 6)", "Angles of attack 0, 30, 60 deg. Good: low pressure beside the seam at alpha 60 only."),
     "trajectory_spin_sweep": ("Spin sweep", "Lateral deviation at landing against spin rate, one line per initial roll angle, and the seam side force's own share. Good (the paper's claim): the spread over roll grows for the slowest spins."),
 }
@@ -107,7 +108,7 @@ def run_qa(raw_dir, out_dir) -> StageReport:
         report.figures["psp_conditions"] = len(psp_files)
     else:
         psp.missing.append("No PSP products (run make psp, with a campaign that has PSP data).")
-    for stem in ("psp_calibration", "psp_registration", "psp_taps", "psp_cp_fig5_alpha90", "psp_cp_fig6_sigma60"):
+    for stem in ("psp_calibration", "psp_registration", "psp_taps", "psp_cp_fig5_alpha90", "psp_cp_fig6_sigma60", "psp_cp_surface"):
         _figure(qa_dir, stem, *CAPTIONS[stem], psp, "run make psp")
 
     summaries = sorted((out_dir / "trajectory").glob("*.json"))
