@@ -15,7 +15,7 @@ from ..errors import RawDataError
 from .campaign import read_toml
 
 CONDITION_FORMAT = "rugby-psp-condition/1"
-_FRAME = re.compile(r"^(dark|off|on)_(\d{3})\.tif$")
+_FRAME = re.compile(r"^(dark|off|on|flat)_(\d{3})\.tif$")
 
 
 @dataclass(frozen=True)
@@ -107,7 +107,7 @@ def read_condition_meta(folder) -> ConditionMeta:
                 p_pa=_finite(tap, "p_pa", where, low=1e3, high=2e6),
             )
         )
-    frames = {"dark": [], "off": [], "on": []}
+    frames = {"dark": [], "off": [], "on": [], "flat": []}  # flat_NNN.tif: optional extension
     for path in sorted(folder.glob("*.tif")):
         match = _FRAME.match(path.name)
         if match:

@@ -36,6 +36,7 @@ class ConditionInputs:
     t_wind_on_k: float
     taps_xy_px: np.ndarray
     taps_p_pa: np.ndarray
+    flat: np.ndarray | None = None  # mean flat-field frame (uniform illumination), dark not yet removed
 
 
 @dataclass(frozen=True)
@@ -107,11 +108,23 @@ def _register_2d(off_features, on_features, on, parameters) -> _Registered:
     return _Registered(reg, model, edge, residual, off_px, np.full(len(pairs), -1), None, None, "2-D homography fitted to the markers")
 
 
+def flat_field_gain(flat):
+    """Pixel response relative to the median of the lit pixels (1 where the flat is unlit)."""
+    flat = np.asarray(flat, dtype=float)
+    lit = flat > 0.1 * np.percentile(flat, 99.5)
+    if not lit.any():
+        return np.ones_like(flat)
+    return np.where(lit, flat / np.median(flat[lit]), 1.0)
+
+
 def reduce_condition(inputs: ConditionInputs, camera_matrix, distortion, markers_b, semi_axes_m, calibration: PaintCalibration, parameters: PspParameters) -> ConditionResult:
     """Dark subtraction, markers, registration (3-D with a nominal pose, else 2-D), ratio,
     pressure, taps, mask."""
     off = inputs.off - inputs.dark
     on = inputs.on - inputs.dark
+    if inputs.flat is not None:
+        gain = flat_field_gain(inputs.flat - inputs.dark)
+        off, on = off / gain, on / gain
     lo, hi = parameters.marker_area_px
     features_off = find_dark_features(off, min_area_px=lo, max_area_px=hi)
     features_on = find_dark_features(on, min_area_px=lo, max_area_px=hi)

@@ -46,6 +46,7 @@ def _condition_inputs(meta, shape):
         t_wind_on_k=meta.t_surface_wind_on_k,
         taps_xy_px=xy,
         taps_p_pa=np.array([t.p_pa for t in meta.taps]),
+        flat=mean_stack(meta.frames["flat"], shape=shape).mean if meta.frames["flat"] else None,
     )
 
 
@@ -97,7 +98,7 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
             calibration=calibration,
             semi_axes_m=semi_axes,
         )
-        frames = [p for kind in ("dark", "off", "on") for p in meta.frames[kind]]
+        frames = [p for kind in ("dark", "off", "on", "flat") for p in meta.frames[kind]]
         hashes = input_hashes(shared_inputs + [folder / "meta.toml"] + frames, raw_dir)
         ds.attrs.update(
             {

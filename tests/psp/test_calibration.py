@@ -44,3 +44,15 @@ def test_unfittable_tables_are_refused():
         fit_paint_calibration([293.15, 293.15, 293.15], [9e4, 1e5, 1.1e5], [1.0, 0.9, 0.8], p_ref_pa=P_REF, t_ref_k=T_REF)
     with pytest.raises(CalibrationFitError):
         fit_paint_calibration([280.0, 290.0], [9e4, 9e4], [1.0, 0.9], p_ref_pa=P_REF, t_ref_k=T_REF)
+
+
+def test_flat_field_gain_normalises_the_lit_pixels():
+    from pipeline.psp.reduce import flat_field_gain
+
+    rng = np.random.default_rng(20261214)
+    response = 1.0 + rng.normal(0.0, 0.02, (64, 64))
+    flat = 30000.0 * response
+    flat[:8] = 5.0  # an unlit band stays at gain 1
+    gain = flat_field_gain(flat)
+    np.testing.assert_allclose(gain[8:] * np.median(response[8:]), response[8:], rtol=1e-12)
+    assert np.all(gain[:8] == 1.0)
