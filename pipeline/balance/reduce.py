@@ -9,7 +9,7 @@ import numpy as np
 
 from ..config import BalanceCalibration, ReductionParameters
 from .axes import balance_to_tunnel, misalignment_rotation, moments_to_ball_centre, tunnel_to_wind_loads
-from .bridge import clipped_sample_count, counts_to_mvv, replace_spikes
+from .bridge import counts_to_mvv, replace_spikes
 from .loads import solve_balance_loads
 from .statistics import batch_means_standard_error, ratio_mean_and_standard_error
 

@@ -31,7 +31,7 @@ from ..balance.reduce import (
 from ..balance.bridge import clipped_sample_count
 from ..balance.zero import interpolate_zero
 from ..config import BalanceCalibration, CampaignConfig, ReductionParameters
-from ..errors import PipelineError, RawDataError
+from ..errors import RawDataError
 from ..io import find_balance_logs, read_balance_log, read_balance_log_header, read_calibration, read_campaign
 from ..io.figures import save_figure
 from ..io.netcdf import write_dataset_atomic

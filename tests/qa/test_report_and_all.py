@@ -3,7 +3,6 @@ headless browser, and ``info``."""
 
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import subprocess

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from pipeline.config import AirProperties, KickConfig, KickInitial, SimulationSettings
+from pipeline.config import KickConfig
 from pipeline.trajectory.aerodynamics import CoefficientLookup, aerodynamic_loads_body
 from pipeline.trajectory.flight import QUAT, RATE, flight_summary, simulate_flight
 from pipeline.trajectory.kinematics import quaternion_to_dcm
