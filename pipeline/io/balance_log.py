@@ -200,8 +200,11 @@ def read_balance_log_header(path) -> BalanceLog:
         return _header(handle, path)
 
 
-def read_balance_log(path) -> BalanceLog:
+def read_balance_log(path, header: BalanceLog | None = None) -> BalanceLog:
     """Read and validate one balance log, samples included.
+
+    ``header``, from :func:`read_balance_log_header` of the same file, saves validating
+    the attributes a second time.
 
     Raises
     ------
@@ -210,7 +213,7 @@ def read_balance_log(path) -> BalanceLog:
     """
     path = Path(path)
     with _open(path) as handle:
-        header = _header(handle, path)
+        header = _header(handle, path) if header is None else header
         try:
             counts = handle["counts"][...]
             q_pa = handle["q_pa"][...].astype(float)

@@ -111,7 +111,7 @@ def _single_threaded_blas():
 def _tare_job(job):
     header, zero, calibration, parameters = job
     try:
-        log = read_balance_log(header.path)
+        log = read_balance_log(header.path, header)
         result, _ = _loaded_record(log, zero, calibration, parameters)
         return wind_off_tare(result.loads, batch_count=parameters.batch_count), None
     except RawDataError as exc:
@@ -137,7 +137,7 @@ def _wind_on_job(job):
             raise RawDataError(header.path, f"{tare}; run rejected")
         if abs(off_header.alpha_deg - header.alpha_deg) > 1e-3 or abs((off_header.sigma_deg - header.sigma_deg + 180) % 360 - 180) > 1e-3:
             raise RawDataError(header.path, f"its wind-off run {header.wind_off_run} is at another attitude; run rejected")
-        log = read_balance_log(header.path)
+        log = read_balance_log(header.path, header)
         result, spikes = _loaded_record(log, zero, calibration, parameters)
         on = wind_on_coefficients(
             result.loads,
@@ -196,7 +196,7 @@ def reduce_balance_campaign(raw_dir, campaign: CampaignConfig, calibration: Bala
     zero_ids, zero_times, zero_outputs = [], [], []
     for header in sorted((h for h in headers.values() if h.kind == "no_load"), key=lambda h: h.start_s):
         try:
-            log = read_balance_log(header.path)
+            log = read_balance_log(header.path, header)
             outputs, _ = _outputs(log, parameters)
         except RawDataError as exc:
             report.fail(str(exc))
