@@ -74,7 +74,6 @@ def moments_to_ball_centre(loads_tunnel, model_centre_m):
 
 
 #: Signs and columns taking tunnel-axis loads (Fx, Fy, Fz, Mx, My, Mz) to (D, L, Y, M).
-WIND_COMPONENTS = ("D", "L", "Y", "M")
 _WIND_COLUMNS = np.array([0, 2, 1, 4])
 _WIND_SIGNS = np.array([1.0, -1.0, -1.0, -1.0])
 

@@ -32,8 +32,6 @@ class RecordLoads:
     ----------
     loads : (n, 6) ndarray
         ``Fx Fy Fz Mx My Mz`` on the ball in tunnel axes, moments about its centre. [N, N m]
-    spikes : int
-        Samples replaced as spikes (all channels).
     iterations : int
         Calibration iterations needed.
     converged : bool
@@ -45,7 +43,6 @@ class RecordLoads:
     """
 
     loads: np.ndarray
-    spikes: int
     iterations: int
     converged: bool
     last_change: float
@@ -84,7 +81,6 @@ def record_loads(outputs_mvv, zero_mvv, calibration: BalanceCalibration) -> Reco
     tunnel = moments_to_ball_centre(balance_to_tunnel(solution.loads, rotation), calibration.model_centre_m)
     return RecordLoads(
         loads=tunnel,
-        spikes=0,
         iterations=solution.iterations,
         converged=bool(np.all(solution.converged)),
         last_change=solution.last_change,

@@ -142,14 +142,15 @@ def reduce_condition(inputs: ConditionInputs, camera_matrix, distortion, markers
     reg, model, oblique = done.reg, done.model, done.edge
 
     # Unpainted features of either image, carried into the wind-off frame for the wind-on ones.
-    dark_on = cv2.remap(features_on.dark_mask.astype(np.float32), *_maps(reg), cv2.INTER_NEAREST, borderValue=0) > 0.5
+    maps = _maps(reg)
+    dark_on = _carry(features_on.dark_mask, maps) > 0.5
     dark = model & (features_off.dark_mask | dark_on)
     taps = np.zeros_like(model)
     h, w = model.shape
     yy, xx = np.ogrid[:h, :w]
     for x, y in inputs.taps_xy_px:
         taps |= (xx - x) ** 2 + (yy - y) ** 2 <= 2.5**2
-    saturated = model & ((inputs.off_max >= parameters.saturation_counts) | (_remap(inputs.on_max, reg) >= parameters.saturation_counts))
+    saturated = model & ((inputs.off_max >= parameters.saturation_counts) | (_carry(inputs.on_max, maps) >= parameters.saturation_counts))
     level = np.median(off[model & ~dark]) if np.any(model & ~dark) else 0.0
     dim = model & ((off < parameters.dark_fraction * level) | ~(reg.registered > parameters.dark_fraction * level))
     valid = model & ~oblique & ~dark & ~taps & ~saturated & ~dim
@@ -183,5 +184,6 @@ def _maps(reg: Registration):
     return (xx + d[..., 0]).astype(np.float32), (yy + d[..., 1]).astype(np.float32)
 
 
-def _remap(image, reg: Registration):
-    return cv2.remap(np.asarray(image, dtype=np.float32), *_maps(reg), cv2.INTER_NEAREST, borderValue=0)
+def _carry(image, maps):
+    """A wind-on image (mask, maximum) carried into the wind-off frame, nearest neighbour."""
+    return cv2.remap(np.asarray(image, dtype=np.float32), *maps, cv2.INTER_NEAREST, borderValue=0)

@@ -61,9 +61,3 @@ def record_stage(out_dir, stage: str, key: str, products, figures: dict, failure
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     write_json_atomic(state, out_dir / STATE_FILE)
-
-
-def forget_stage(out_dir, stage: str) -> None:
-    state = _read(out_dir)
-    if state.pop(stage, None) is not None:
-        write_json_atomic(state, Path(out_dir) / STATE_FILE)

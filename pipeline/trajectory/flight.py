@@ -139,8 +139,10 @@ def simulate_flight(kick: KickConfig, lookup: CoefficientLookup, *, dense: bool 
     ground.terminal = True
     ground.direction = 1.0
 
-    def apex(t, y):
-        return rhs(t, y)[2]
+    def apex(t, y):  # dZ_E/dt: the third row of Eq. 1 (no aerodynamics needed)
+        c0, c1, c2, c3 = y[QUAT] / np.linalg.norm(y[QUAT])
+        u, v, w = y[VEL]
+        return 2 * (c3 * c1 - c0 * c2) * u + 2 * (c2 * c3 + c0 * c1) * v + (c0 * c0 + c3 * c3 - c1 * c1 - c2 * c2) * w
 
     apex.direction = 1.0
 
