@@ -9,7 +9,7 @@ OUT    ?= processed
 KICK   ?= kicks/paper-fig10.toml
 STAMP  := $(VENV)/.installed
 
-.PHONY: all venv demo tables psp trajectory qa test benchmark clean
+.PHONY: all venv demo tables psp trajectory qa test reliability benchmark clean
 
 # Every stage in order; a stage whose inputs and parameters are unchanged is skipped.
 all: demo
@@ -41,6 +41,10 @@ qa: tables psp trajectory
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# docs/reliability.md from the fault-injection suite (which `make test` runs too).
+reliability: $(STAMP)
+	RELIABILITY_DOC=docs/reliability.md $(PY) -m pytest -q tests/faults
 
 benchmark: demo
 	$(PY) benchmarks/bench_tables.py --raw $(RAW)

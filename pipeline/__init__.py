@@ -6,4 +6,4 @@ Stages: ``balance`` (six-component balance logs -> loads -> coefficients), ``tab
 function that opens a file; ``virtual_tunnel`` writes the demo campaign.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

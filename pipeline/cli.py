@@ -12,8 +12,12 @@ import os
 import sys
 from pathlib import Path
 
+from contextlib import contextmanager
+
 from . import __version__
-from .errors import PipelineError
+from .errors import PipelineError, RawDataError
+from .io.atomic import remove_stale_temporaries
+from .io.lock import output_lock
 
 EXIT_OK, EXIT_INPUT_FAILED, EXIT_FATAL = 0, 1, 2
 
@@ -41,41 +45,84 @@ def _cmd_demo(args) -> int:
     return EXIT_OK
 
 
-def _cmd_tables(args) -> int:
-    from .stages.tables import run_tables
+def _campaign_folder(raw) -> Path:
+    raw = Path(raw)
+    if not raw.is_dir():
+        raise RawDataError(raw, "no such campaign folder" if not raw.exists() else "is not a folder")
+    return raw
 
-    report = run_tables(args.raw, args.out, plots=not args.no_plots)
-    return _finish(report)
+
+@contextmanager
+def _writing(out):
+    """Hold the output folder and clear what killed runs left there."""
+    with output_lock(out) as folder:
+        remove_stale_temporaries(folder)
+        yield folder
+
+
+def _status(outcomes) -> int:
+    """0 all clean; 2 nothing could be produced; 1 some inputs failed, the rest produced."""
+    if not any(o.failures for o in outcomes):
+        return EXIT_OK
+    # The QA page is written even for a campaign that yielded nothing: it does not count.
+    producing = [o for o in outcomes if o.label != "qa"] or outcomes
+    if not any(o.status in ("ran", "skipped (unchanged)") and o.wrote for o in producing):
+        return EXIT_FATAL
+    return EXIT_INPUT_FAILED
+
+
+def _run_one(spec, out) -> int:
+    from .stages.all import execute
+
+    with _writing(out):
+        outcome = execute(spec, out)
+    for line in outcome.failures:
+        print(line, file=sys.stderr)
+    if outcome.status == "failed":
+        return EXIT_FATAL
+    figures = ", ".join(f"{k} {v}" for k, v in outcome.figures.items())
+    print(f"{outcome.label}: wrote {outcome.wrote} products" + (f" ({figures})" if figures else ""))
+    return _status([outcome])
+
+
+def _cmd_tables(args) -> int:
+    from .stages.all import tables_spec
+
+    return _run_one(tables_spec(_campaign_folder(args.raw), args.out, plots=not args.no_plots), args.out)
 
 
 def _cmd_psp(args) -> int:
-    from .stages.psp import run_psp
+    from .stages.all import psp_spec
 
-    return _finish(run_psp(args.raw, args.out, plots=not args.no_plots))
+    return _run_one(psp_spec(_campaign_folder(args.raw), args.out, plots=not args.no_plots), args.out)
 
 
 def _cmd_trajectory(args) -> int:
-    from .stages.trajectory import run_trajectory
+    from .stages.all import trajectory_spec
 
-    report = run_trajectory(args.tables, args.kick, args.out, plots=args.plots, sweep=args.sweep, workers=args.workers)
-    return _finish(report)
+    return _run_one(trajectory_spec(args.tables, args.kick, args.out, plots=args.plots, sweep=args.sweep, workers=args.workers), args.out)
 
 
 def _cmd_qa(args) -> int:
-    from .stages.qa import run_qa
+    from .stages.all import qa_spec
 
-    return _finish(run_qa(args.raw, args.out))
+    with _writing(args.out):
+        spec = qa_spec(args.raw, args.out)
+    return _run_one(spec, args.out)
 
 
 def _cmd_all(args) -> int:
     from .stages.all import run_all, summary_lines
 
-    outcomes = run_all(args.raw, args.out, kick_path=args.kick, force=args.force)
+    raw = _campaign_folder(args.raw)
+    with _writing(args.out):
+        outcomes = run_all(raw, args.out, kick_path=args.kick, force=args.force)
     for line in summary_lines(outcomes, args.raw, args.out):
         print(line)
-    if any(o.status == "failed" for o in outcomes):
-        return EXIT_FATAL
-    return EXIT_INPUT_FAILED if any(o.failures for o in outcomes) else EXIT_OK
+    # One line per bad input, even when several stages tripped over it.
+    for line in dict.fromkeys(line for outcome in outcomes for line in outcome.failures):
+        print(line, file=sys.stderr)
+    return _status(outcomes)
 
 
 def _cmd_info(args) -> int:
@@ -84,14 +131,6 @@ def _cmd_info(args) -> int:
     for key, value in read_provenance(args.file).items():
         print(f"{key}: {value}")
     return EXIT_OK
-
-
-def _finish(report) -> int:
-    for line in report.failures:
-        print(line, file=sys.stderr)
-    figures = ", ".join(f"{k} {v}" for k, v in report.figures.items())
-    print(f"{report.stage}: wrote {len(report.products)} products" + (f" ({figures})" if figures else ""))
-    return EXIT_OK if report.ok else EXIT_INPUT_FAILED
 
 
 def _with_raw_and_out(parser):
@@ -144,15 +183,19 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except BrokenPipeError:  # the reader (e.g. `| head`) went away: not an error of ours
+        sys.stdout = open(os.devnull, "w")
+        return EXIT_OK
     except PipelineError as exc:
         print(str(exc), file=sys.stderr)
+        return EXIT_FATAL
+    except OSError as exc:  # the system refused something no reader anticipated: still one line
+        where = exc.filename if exc.filename is not None else "pipeline"
+        print(f"{where}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_FATAL
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # the reader (e.g. `| head`) went away: not an error of ours
-        sys.stdout = open(os.devnull, "w")
-        return EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

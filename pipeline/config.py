@@ -39,18 +39,69 @@ def _require(mapping: Mapping, key: str, where, kind=None):
 
 
 def _positive_float(mapping: Mapping, key: str, where) -> float:
-    value = _require(mapping, key, where, (int, float))
-    if not math.isfinite(value) or value <= 0:
+    value = _number(mapping, key, where)
+    if value <= 0:
         raise RawDataError(where, f"'{key}' must be a positive number, got {value!r}")
-    return float(value)
+    return value
+
+
+_MISSING = object()
+
+
+def _number(mapping: Mapping, key: str, where, *, default=_MISSING, low=-math.inf, high=math.inf, integer=False, label=None) -> float:
+    """A finite number (not a bool, not a string) within [low, high]; ``default`` if absent."""
+    label = label or key
+    if key not in mapping:
+        if default is _MISSING:
+            raise RawDataError(where, f"missing key '{label}'")
+        return default
+    value = mapping[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise RawDataError(where, f"'{label}' must be a number, got {value!r}")
+    if integer and not float(value).is_integer():
+        raise RawDataError(where, f"'{label}' must be a whole number, got {value!r}")
+    if not math.isfinite(value) or not low <= value <= high:
+        raise RawDataError(where, f"'{label}' = {value!r} is outside [{low:g}, {high:g}]")
+    return int(value) if integer else float(value)
+
+
+def _vector(mapping: Mapping, key: str, where, *, lengths: tuple[int, ...], default=_MISSING, label=None) -> np.ndarray:
+    """A list of finite numbers of one of ``lengths``; ``default`` if absent."""
+    label = label or key
+    if key not in mapping:
+        if default is _MISSING:
+            raise RawDataError(where, f"missing key '{label}'")
+        return np.asarray(default, dtype=float)
+    value = mapping[key]
+    if not isinstance(value, list) or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
+        raise RawDataError(where, f"'{label}' must be a list of numbers")
+    if len(value) not in lengths:
+        raise RawDataError(where, f"'{label}' has {len(value)} numbers, expected {' or '.join(map(str, lengths))}")
+    array = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(array)):
+        raise RawDataError(where, f"'{label}' holds non-finite numbers")
+    return array
+
+
+def _table(mapping: Mapping, key: str, where, *, required=False) -> Mapping:
+    if key not in mapping:
+        if required:
+            raise RawDataError(where, f"missing table [{key}]")
+        return {}
+    value = mapping[key]
+    if not isinstance(value, dict):
+        raise RawDataError(where, f"'{key}' must be a table")
+    return value
 
 
 def _matrix(mapping: Mapping, key: str, shape: tuple[int, int], where) -> np.ndarray:
     raw = _require(mapping, key, where, list)
+    if any(not isinstance(row, list) or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in row) for row in raw):
+        raise RawDataError(where, f"'{key}' must be a list of rows of numbers")
     try:
         array = np.asarray(raw, dtype=float)
     except (TypeError, ValueError):
-        raise RawDataError(where, f"'{key}' is not a numeric matrix") from None
+        raise RawDataError(where, f"'{key}' is not a numeric matrix (rows of unequal length?)") from None
     if array.shape != shape:
         raise RawDataError(where, f"'{key}' has shape {array.shape}, expected {shape}")
     if not np.all(np.isfinite(array)):
@@ -123,32 +174,37 @@ def campaign_from_mapping(doc: Mapping[str, Any], where) -> CampaignConfig:
         inertia_longitudinal_kg_m2=_positive_float(model, "inertia_longitudinal_kg_m2", where),
         inertia_transverse_kg_m2=_positive_float(model, "inertia_transverse_kg_m2", where),
     )
-    tunnel = doc.get("tunnel", {})
+    tunnel = _table(doc, "tunnel", where)
+    test_section = tunnel.get("test_section", "open-jet")
+    if test_section not in ("open-jet", "closed"):
+        raise RawDataError(where, f"'tunnel.test_section' must be \"open-jet\" or \"closed\", got {test_section!r}")
+    nozzle = {k: _number(tunnel, k, where, default=math.nan, low=1e-3, high=1e3, label=f"tunnel.{k}") for k in ("nozzle_width_m", "nozzle_height_m")}
     psp_cfg = None
     if "psp" in doc:
         psp = _require(doc, "psp", where, dict)
         cam = _require(psp, "camera", where, dict)
-        distortion = tuple(float(v) for v in cam.get("distortion", [0.0] * 5))
+        # OpenCV takes 4, 5, 8, 12 or 14 distortion coefficients.
+        distortion = tuple(_vector(cam, "distortion", where, lengths=(4, 5, 8, 12, 14), default=[0.0] * 5, label="psp.camera.distortion").tolist())
         psp_cfg = PspConfig(
             model_scale=_positive_float(psp, "model_scale", where),
             reference_pressure_pa=_positive_float(psp, "reference_pressure_pa", where),
             reference_temperature_k=_positive_float(psp, "reference_temperature_k", where),
             camera=CameraConfig(
-                width_px=int(_positive_float(cam, "width_px", where)),
-                height_px=int(_positive_float(cam, "height_px", where)),
+                width_px=_number(cam, "width_px", where, low=8, high=65536, integer=True, label="psp.camera.width_px"),
+                height_px=_number(cam, "height_px", where, low=8, high=65536, integer=True, label="psp.camera.height_px"),
                 fx_px=_positive_float(cam, "fx_px", where),
                 fy_px=_positive_float(cam, "fy_px", where),
-                cx_px=float(_require(cam, "cx_px", where, (int, float))),
-                cy_px=float(_require(cam, "cy_px", where, (int, float))),
+                cx_px=_number(cam, "cx_px", where, label="psp.camera.cx_px"),
+                cy_px=_number(cam, "cy_px", where, label="psp.camera.cy_px"),
                 distortion=distortion,
             ),
         )
     return CampaignConfig(
         name=str(doc.get("name", "campaign")),
         model=model_cfg,
-        test_section=str(tunnel.get("test_section", "open-jet")),
-        nozzle_width_m=float(tunnel.get("nozzle_width_m", float("nan"))),
-        nozzle_height_m=float(tunnel.get("nozzle_height_m", float("nan"))),
+        test_section=test_section,
+        nozzle_width_m=nozzle["nozzle_width_m"],
+        nozzle_height_m=nozzle["nozzle_height_m"],
         psp=psp_cfg,
     )
 
@@ -183,30 +239,28 @@ def calibration_from_mapping(doc: Mapping[str, Any], where) -> BalanceCalibratio
         raise RawDataError(where, f"format is {doc.get('format')!r}, expected {CALIBRATION_FORMAT!r}")
     channels = tuple(_require(doc, "channels", where, list))
     loads = tuple(_require(doc, "loads", where, list))
-    if len(channels) != 6 or len(loads) != 6:
-        raise RawDataError(where, "'channels' and 'loads' must name six entries each")
+    if len(channels) != 6 or len(loads) != 6 or not all(isinstance(v, str) for v in channels + loads):
+        raise RawDataError(where, "'channels' and 'loads' must name six entries each (strings)")
     if doc.get("output_unit", "mV/V") != "mV/V":
         raise RawDataError(where, f"output_unit {doc.get('output_unit')!r} is not 'mV/V'")
     c1 = _matrix(doc, "C1", (6, 6), where)
     if abs(np.linalg.det(c1)) < 1e-300 or np.linalg.cond(c1) > 1e12:
         raise RawDataError(where, "C1 is singular")
     c2 = _matrix(doc, "C2", (6, 21), where)
-    capacity = np.asarray(_require(doc, "capacity", where, list), dtype=float)
-    if capacity.shape != (6,) or np.any(~np.isfinite(capacity)) or np.any(capacity <= 0):
+    capacity = _vector(doc, "capacity", where, lengths=(6,))
+    if np.any(capacity <= 0):
         raise RawDataError(where, "'capacity' must be six positive numbers")
-    max_iterations = int(doc.get("max_iterations", 50))
-    tolerance = float(doc.get("tolerance", 1e-9))
-    if max_iterations < 1 or not tolerance > 0:
-        raise RawDataError(where, "max_iterations must be >= 1 and tolerance > 0")
-    geometry = doc.get("geometry", {})
-    centre = np.asarray(geometry.get("model_centre_m", [0.0, 0.0, 0.0]), dtype=float)
-    if centre.shape != (3,) or not np.all(np.isfinite(centre)):
-        raise RawDataError(where, "'geometry.model_centre_m' must be three numbers")
-    mis = geometry.get("misalignment_deg", {})
-    try:
-        misalignment = tuple(float(mis.get(k, 0.0)) for k in ("roll", "pitch", "yaw"))
-    except (TypeError, ValueError, AttributeError):
-        raise RawDataError(where, "'geometry.misalignment_deg' must map roll/pitch/yaw to numbers") from None
+    max_iterations = _number(doc, "max_iterations", where, default=50, low=1, high=10_000, integer=True)
+    tolerance = _number(doc, "tolerance", where, default=1e-9, low=1e-300, high=1.0)
+    geometry = _table(doc, "geometry", where)
+    centre = _vector(geometry, "model_centre_m", where, lengths=(3,), default=[0.0, 0.0, 0.0], label="geometry.model_centre_m")
+    if np.any(np.abs(centre) > 10.0):
+        raise RawDataError(where, "'geometry.model_centre_m' is more than 10 m from the balance")
+    mis = _table(geometry, "misalignment_deg", where)
+    unknown = set(mis) - {"roll", "pitch", "yaw"}
+    if unknown:
+        raise RawDataError(where, f"'geometry.misalignment_deg' has unknown keys {sorted(unknown)} (roll, pitch, yaw)")
+    misalignment = tuple(_number(mis, k, where, default=0.0, low=-45.0, high=45.0, label=f"geometry.misalignment_deg.{k}") for k in ("roll", "pitch", "yaw"))
     return BalanceCalibration(
         channels=channels,
         loads=loads,
@@ -293,6 +347,17 @@ class SimulationSettings:
 
 
 @dataclass(frozen=True)
+class SweepSettings:
+    """The spin-rate x initial-roll sweep about a kick (an extension: ``[sweep]``).
+
+    The defaults span the paper's claim (Sect. 5): slow to fast spin, every 30 deg of roll.
+    """
+
+    spins_rev_s: tuple[float, ...] = (0.1, 0.15, 0.25, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 5.0)
+    rolls_deg: tuple[float, ...] = tuple(float(r) for r in range(0, 360, 30))
+
+
+@dataclass(frozen=True)
 class KickConfig:
     """A punted kick (interfaces.md); every default is the paper's Fig. 10 example."""
 
@@ -301,6 +366,7 @@ class KickConfig:
     ball: BallProperties = BallProperties()
     air: AirProperties = AirProperties()
     simulation: SimulationSettings = SimulationSettings()
+    sweep: SweepSettings = SweepSettings()
 
 
 #: Allowed range of every numeric kick key (inclusive), for a one-line error outside it.
@@ -370,16 +436,36 @@ def _section(cls, mapping: Mapping, section: str, where):
     return cls(**{**{f: getattr(defaults, f) for f in known}, **values})
 
 
+def _sweep(mapping, where) -> SweepSettings:
+    if not isinstance(mapping, Mapping):
+        raise ConfigError(where, "[sweep] must be a table")
+    values = {}
+    limits = {"spins_rev_s": _KICK_RANGES["spin_rev_s"], "rolls_deg": _KICK_RANGES["roll_deg"]}
+    for key, value in mapping.items():
+        if key not in limits:
+            raise ConfigError(where, f"unknown key '{key}' in [sweep] (known: {', '.join(limits)})")
+        if not isinstance(value, list) or not value or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
+            raise ConfigError(where, f"'sweep.{key}' must be a non-empty list of numbers")
+        low, high = limits[key]
+        if not all(math.isfinite(v) and low <= v <= high for v in value):
+            raise ConfigError(where, f"'sweep.{key}' holds a value outside [{low:g}, {high:g}]")
+        values[key] = tuple(float(v) for v in value)
+    return SweepSettings(**values)
+
+
 def kick_from_mapping(doc: Mapping[str, Any], where=None) -> KickConfig:
     """Validate a parsed kick file; missing keys take the paper's Fig. 10 values."""
     sections = {"initial": KickInitial, "ball": BallProperties, "air": AirProperties, "simulation": SimulationSettings}
     for key in doc:
+        if key == "sweep":
+            continue
         if key != "name" and key not in sections:
-            raise ConfigError(where, f"unknown key '{key}' (known: name, {', '.join(sections)})")
+            raise ConfigError(where, f"unknown key '{key}' (known: name, {', '.join(sections)}, sweep)")
     name = doc.get("name", KickConfig.name)
     if not isinstance(name, str) or not name or any(c in name for c in "/\\") or name.startswith("."):
         raise ConfigError(where, "'name' must be a plain file name")
     parts = {key: _section(cls, doc.get(key, {}), key, where) for key, cls in sections.items()}
+    parts["sweep"] = _sweep(doc.get("sweep", {}), where)
     ball = parts["ball"]
     if ball.inertia_longitudinal_kg_m2 > 2 * ball.inertia_transverse_kg_m2:
         raise ConfigError(where, "inertias violate the triangle inequality (I_L > 2 I_T)")

@@ -9,8 +9,8 @@ class PipelineError(Exception):
     """Base of every failure caused by the user's input rather than by a bug."""
 
 
-class RawDataError(PipelineError):
-    """A raw input file is unreadable or breaks the raw format.
+class _PathError(PipelineError):
+    """A failure that belongs to one file or folder: printed as ``path: reason``.
 
     Parameters
     ----------
@@ -26,6 +26,25 @@ class RawDataError(PipelineError):
         super().__init__(f"{self.path}: {reason}")
 
 
+class RawDataError(_PathError):
+    """A raw input file is unreadable or breaks the raw format."""
+
+
+class ProductError(_PathError):
+    """A product (table, kick result) needed as input is missing or malformed."""
+
+
+class ProductWriteError(_PathError):
+    """The system refused to write a product (read-only, not a folder, disk full, ...).
+
+    The stage cannot run: exit status 2, one line naming the path and the reason.
+    """
+
+
+class OutputBusyError(_PathError):
+    """Another pipeline run holds the output folder."""
+
+
 class ConfigError(PipelineError):
     """A configuration or kick file is malformed (unknown key, bad value)."""
 
@@ -34,23 +53,3 @@ class ConfigError(PipelineError):
         self.reason = reason
         where = f"{self.path}: " if self.path is not None else ""
         super().__init__(f"{where}{reason}")
-
-
-class RunRejected(PipelineError):
-    """A balance run was read but cannot be reduced (clipping, no convergence, ...)."""
-
-    def __init__(self, run_id: str, reason: str, path=None):
-        self.run_id = run_id
-        self.reason = reason
-        self.path = Path(path) if path is not None else None
-        where = str(self.path) if self.path is not None else f"run {run_id}"
-        super().__init__(f"{where}: {reason}")
-
-
-class ProductError(PipelineError):
-    """A product (table, kick result) needed as input is missing or malformed."""
-
-    def __init__(self, path, reason: str):
-        self.path = Path(path)
-        self.reason = reason
-        super().__init__(f"{self.path}: {reason}")

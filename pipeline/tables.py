@@ -37,12 +37,15 @@ def build_coefficient_table(
     """
     alpha = np.round(runs["alpha"].values.astype(float), decimals)
     sigma = np.round(runs["sigma"].values.astype(float), decimals) % 360.0
-    valid = (runs["flags"].values.astype(int) & FLAG_REJECTED) == 0
+    # A run whose attitude could not be read (an unreadable file, kept in runs.nc as
+    # rejected) has no place on the grid.
+    located = np.isfinite(alpha) & np.isfinite(sigma)
+    valid = ((runs["flags"].values.astype(int) & FLAG_REJECTED) == 0) & located
     planned = np.asarray(planned_attitudes_deg if planned_attitudes_deg is not None else np.zeros((0, 2)), dtype=float).reshape(-1, 2)
-    alpha_grid = np.unique(np.concatenate([alpha, np.round(planned[:, 0], decimals)]))
-    sigma_grid = np.unique(np.concatenate([sigma, np.round(planned[:, 1], decimals) % 360.0]))
-    ia = np.searchsorted(alpha_grid, alpha)
-    js = np.searchsorted(sigma_grid, sigma)
+    alpha_grid = np.unique(np.concatenate([alpha[located], np.round(planned[:, 0], decimals)]))
+    sigma_grid = np.unique(np.concatenate([sigma[located], np.round(planned[:, 1], decimals) % 360.0]))
+    ia = np.minimum(np.searchsorted(alpha_grid, np.where(located, alpha, alpha_grid[0])), alpha_grid.size - 1)
+    js = np.minimum(np.searchsorted(sigma_grid, np.where(located, sigma, sigma_grid[0])), sigma_grid.size - 1)
     shape = (alpha_grid.size, sigma_grid.size)
     ds = xr.Dataset(
         coords={

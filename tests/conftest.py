@@ -6,6 +6,12 @@ import shutil
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# Property tests draw from a fixed seed: the same examples on every run and in CI (a
+# failure found once is found again, and CI never turns red by chance).
+settings.register_profile("seeded", derandomize=True)
+settings.load_profile("seeded")
 
 from pipeline.virtual_tunnel import BalanceDemoSettings, write_demo_campaign
 

@@ -79,7 +79,7 @@ def test_products_are_cf_compliant_and_carry_provenance(reduced):
     ds = xr.open_dataset(path)
     assert {"alpha_deg", "sigma_deg", "registration_rms_px", "input_sha256", "software_version"} <= set(ds.attrs)
     assert "psp/conditions/a90_s60/on_000.tif" in ds.attrs["input_sha256"]
-    for name in ("psp_cp_fig5_alpha90", "psp_cp_fig6_sigma60", "psp_calibration", "psp_registration", "psp_taps"):
+    for name in ("psp_cp_sigma_sweep", "psp_cp_alpha_sweep", "psp_calibration", "psp_registration", "psp_taps"):
         assert (out / "qa" / f"{name}.png").stat().st_size > 10_000
 
 

@@ -1,6 +1,6 @@
 """The edges: every function that opens a file lives here."""
 
-from .balance_log import BalanceLog, read_balance_log, read_balance_log_header
+from .balance_log import BalanceLog, read_balance_log, read_balance_log_header, read_balance_log_identity
 from .campaign import read_campaign, read_calibration, find_balance_logs
 from .netcdf import write_dataset_atomic, read_dataset
 
@@ -8,6 +8,7 @@ __all__ = [
     "BalanceLog",
     "read_balance_log",
     "read_balance_log_header",
+    "read_balance_log_identity",
     "read_campaign",
     "read_calibration",
     "find_balance_logs",

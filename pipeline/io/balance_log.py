@@ -222,3 +222,45 @@ def read_balance_log(path, header: BalanceLog | None = None) -> BalanceLog:
     if not np.all(np.isfinite(q_pa)):
         raise RawDataError(path, "q_pa holds non-finite samples")
     return replace(header, counts=counts, q_pa=q_pa)
+
+
+@dataclass(frozen=True)
+class LogIdentity:
+    """What can still be told of a log that failed validation (for the rejected-runs list)."""
+
+    path: Path
+    run_id: str
+    kind: str  # one of KINDS, or "unknown"
+    alpha_deg: float
+    sigma_deg: float
+    start_s: float
+
+
+def read_balance_log_identity(path) -> LogIdentity:
+    """Best-effort run id, kind, attitude and start time of any file; never raises.
+
+    Whatever cannot be read takes a neutral value: the file's stem as ``run_id``,
+    ``"unknown"`` kind, NaN angles and time.
+    """
+    path = Path(path)
+    values = {"run_id": path.stem, "kind": "unknown", "alpha_deg": math.nan, "sigma_deg": math.nan, "start_s": math.nan}
+    try:
+        with h5py.File(path, "r") as handle:
+            attrs = dict(handle.attrs)
+    except (OSError, ValueError, TypeError, KeyError, RuntimeError):  # neutral values: this is only a label
+        return LogIdentity(path, **values)
+    if "run_id" in attrs and _text(attrs["run_id"]).strip():
+        values["run_id"] = _text(attrs["run_id"]).strip()
+    if _text(attrs.get("kind", "")) in KINDS:
+        values["kind"] = _text(attrs["kind"])
+    try:  # only an attitude the format allows, so a nonsense one never makes a grid point
+        alpha, sigma = _number(attrs, "alpha_deg", path), _number(attrs, "sigma_deg", path)
+        if 0.0 <= alpha <= 90.0 and math.isfinite(sigma):
+            values["alpha_deg"], values["sigma_deg"] = alpha, sigma % 360.0
+    except RawDataError:
+        pass
+    try:
+        values["start_s"] = _parse_time(_text(attrs["start_utc"]), path)
+    except (KeyError, RawDataError):
+        pass
+    return LogIdentity(path, **values)

@@ -17,8 +17,12 @@ def read_toml(path) -> dict:
             return tomllib.load(handle)
     except FileNotFoundError:
         raise RawDataError(path, "file is missing") from None
+    except IsADirectoryError:
+        raise RawDataError(path, "is a folder, not a file") from None
+    except OSError as exc:
+        raise RawDataError(path, f"cannot be read ({exc.strerror or type(exc).__name__})") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise RawDataError(path, f"not valid TOML ({exc})") from None
+        raise RawDataError(path, f"not valid TOML ({str(exc).splitlines()[0]})") from None
 
 
 def read_campaign(raw_dir) -> CampaignConfig:

@@ -96,6 +96,8 @@ def read_condition_meta(folder) -> ConditionMeta:
         if len(rvec) != 3 or len(tvec) != 3 or not all(map(math.isfinite, rvec + tvec)):
             raise RawDataError(where, "camera_pose needs rvec and tvec_m, three finite numbers each")
     taps = []
+    if not isinstance(doc.get("taps", []), list):
+        raise RawDataError(where, "'taps' must be an array of tables ([[taps]])")
     for k, tap in enumerate(doc.get("taps", [])):
         if not isinstance(tap, dict):
             raise RawDataError(where, f"tap {k + 1} is not a table")
@@ -140,9 +142,14 @@ def read_condition_meta(folder) -> ConditionMeta:
 def read_frame(path) -> np.ndarray:
     """One single-channel 16-bit TIFF as uint16 (h, w)."""
     path = Path(path)
+    # OpenCV would print libtiff's complaints on stderr; the reason goes into our one line.
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    if not path.is_file():
+        raise RawDataError(path, "is missing or not a file")
     image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None:
-        raise RawDataError(path, "not a readable TIFF image")
+        size = path.stat().st_size
+        raise RawDataError(path, "empty file" if size == 0 else f"not a readable TIFF image (truncated or damaged, {size} bytes)")
     if image.ndim != 2:
         raise RawDataError(path, f"has {image.shape[2] if image.ndim == 3 else '?'} channels, expected one")
     if image.dtype != np.uint16:
@@ -183,8 +190,12 @@ def _read_csv(path, columns):
             rows = list(reader)
     except FileNotFoundError:
         raise RawDataError(path, "file is missing") from None
-    except UnicodeDecodeError:
-        raise RawDataError(path, "not a text file") from None
+    except IsADirectoryError:
+        raise RawDataError(path, "is a folder, not a file") from None
+    except OSError as exc:
+        raise RawDataError(path, f"cannot be read ({exc.strerror or type(exc).__name__})") from None
+    except (UnicodeDecodeError, csv.Error):
+        raise RawDataError(path, "not a CSV text file") from None
     return rows
 
 

@@ -12,6 +12,9 @@ from typing import Any, Mapping
 import h5py
 import numpy as np
 
+from .atomic import atomic_path, write_bytes_atomic
+from .text import write_text_atomic
+
 
 def _toml_value(value: Any) -> str:
     if isinstance(value, bool):
@@ -73,13 +76,11 @@ def dumps_toml(document: Mapping[str, Any], *, inline: tuple[str, ...] = ()) -> 
 
 
 def write_toml(path, document: Mapping[str, Any], *, inline: tuple[str, ...] = ()) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(dumps_toml(document, inline=inline))
-    return path
+    """Write a TOML file atomically."""
+    return write_text_atomic(dumps_toml(document, inline=inline), path)
 
 
-def write_balance_log(path, counts, q_pa, attrs: Mapping[str, Any]) -> Path:
+def write_balance_log(path, counts, q_pa, attrs: Mapping[str, Any], *, overwrite: bool = True) -> Path:
     """Write one ``rugby-balance-log/1`` HDF5 file.
 
     Parameters
@@ -90,12 +91,12 @@ def write_balance_log(path, counts, q_pa, attrs: Mapping[str, Any]) -> Path:
         Root attributes (``format``, ``run_id``, ``kind``, ...).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with h5py.File(path, "w", track_order=True) as handle:
-        handle.create_dataset("counts", data=np.asarray(counts, dtype=np.int16))
-        handle.create_dataset("q_pa", data=np.asarray(q_pa, dtype=np.float32))
-        for key, value in attrs.items():
-            handle.attrs[key] = value
+    with atomic_path(path, overwrite=overwrite) as tmp:
+        with h5py.File(tmp, "w", track_order=True) as handle:
+            handle.create_dataset("counts", data=np.asarray(counts, dtype=np.int16))
+            handle.create_dataset("q_pa", data=np.asarray(q_pa, dtype=np.float32))
+            for key, value in attrs.items():
+                handle.attrs[key] = value
     return path
 
 
@@ -103,21 +104,26 @@ def write_tiff16(path, image) -> Path:
     """Write one single-channel 16-bit TIFF through OpenCV."""
     import cv2
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     image = np.asarray(image)
     if image.dtype != np.uint16 or image.ndim != 2:
         raise ValueError("a PSP frame is a 2-D uint16 array")
-    if not cv2.imwrite(str(path), image, [cv2.IMWRITE_TIFF_COMPRESSION, 1]):  # uncompressed, as cameras write
-        raise OSError(f"OpenCV could not write {path}")
-    return path
+    ok, encoded = cv2.imencode(".tif", image, [cv2.IMWRITE_TIFF_COMPRESSION, 1])  # uncompressed, as cameras write
+    if not ok:
+        raise ValueError(f"OpenCV could not encode {path}")
+    return write_bytes_atomic(encoded.tobytes(), path)
 
 
 def write_csv(path, header: list[str], rows) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     lines = [",".join(header)]
     for row in rows:
         lines.append(",".join(v if isinstance(v, str) else repr(float(v)) for v in row))
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return write_text_atomic("\n".join(lines) + "\n", path)
+
+
+def write_npz(path, **arrays) -> Path:
+    """Write arrays to a compressed ``.npz`` file atomically (the virtual tunnel's truth)."""
+    import io
+
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    return write_bytes_atomic(buffer.getvalue(), path)

@@ -3,29 +3,20 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
-
-def write_json_atomic(document, path) -> Path:
-    """Write JSON through a temporary file and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as handle:
-        json.dump(document, handle, indent=2, sort_keys=False)
-        handle.write("\n")
-    os.replace(tmp, path)
-    return path
+from .atomic import atomic_path
 
 
 def write_text_atomic(text: str, path) -> Path:
-    """Write a text file through a temporary file and a rename."""
+    """Write a UTF-8 text file through :func:`~pipeline.io.atomic.atomic_path`."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as handle:
-        handle.write(text)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", encoding="utf-8") as handle:
+            handle.write(text)
     return path
+
+
+def write_json_atomic(document, path) -> Path:
+    """Write JSON (indented, keys in the given order) atomically."""
+    return write_text_atomic(json.dumps(document, indent=2, sort_keys=False) + "\n", path)

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
+import xarray as xr
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import xarray as xr  # noqa: E402
+from ..balance.reduce import FLAG_REJECTED
 
-from ..balance.reduce import FLAG_REJECTED  # noqa: E402
+from .figure import subplots
 
 
 def cy_against_sigma(table: xr.Dataset):
@@ -18,7 +16,7 @@ def cy_against_sigma(table: xr.Dataset):
     n = alphas.size
     cols = min(4, n)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 2.6 * rows + 0.6), sharex=True, sharey=True, squeeze=False)
+    fig, axes = subplots(rows, cols, figsize=(3.4 * cols, 2.6 * rows + 0.6), sharex=True, sharey=True, squeeze=False)
     sigma = table["sigma"].values
     for k, ax in enumerate(axes.flat):
         if k >= n:
@@ -43,7 +41,7 @@ def cy_against_sigma(table: xr.Dataset):
 def coefficients_against_alpha(table: xr.Dataset):
     """C_D, C_L, C_M, C_Y against alpha: sigma-mean with error bars, and the sigma range."""
     alpha = table["alpha"].values
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    fig, axes = subplots(2, 2, figsize=(10, 7), sharex=True)
     labels = {
         "CD": "drag coefficient C_D [-]",
         "CL": "lift coefficient C_L [-]",
@@ -82,7 +80,7 @@ def wind_on_spectra(runs: xr.Dataset, *, diameter_m=0.19):
     alpha = float(runs["alpha"].values[sel][0]) if sel.any() else np.nan
     sigma = float(runs["sigma"].values[sel][0]) if sel.any() else np.nan
     f_shed = 0.2 * speed / diameter_m
-    fig, axes = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    fig, axes = subplots(2, 1, figsize=(9, 7), sharex=True)
     for name, color in zip(("D", "L", "Y"), ("C0", "C1", "C2")):
         axes[0].loglog(freq[1:], runs[f"psd_{name}"].values[1:], color=color, lw=1, label=name)
     axes[1].loglog(freq[1:], runs["psd_M"].values[1:], color="C3", lw=1, label="M")
@@ -108,7 +106,7 @@ def zero_drift(runs: xr.Dataset):
     t0 = float(runs["zero_time"].values.min())
     hours = (runs["zero_time"].values - t0) / 3600.0
     outputs = runs["zero_output"].values
-    fig, ax = plt.subplots(figsize=(9, 4.5))
+    fig, ax = subplots(figsize=(9, 4.5))
     for k, channel in enumerate(runs["channel_name"].values):
         ax.plot(hours, (outputs[:, k] - outputs[0, k]) * 1e3, "o-", label=str(channel))
     run_hours = (runs["start_time"].values - t0) / 3600.0
@@ -126,7 +124,7 @@ def calibration_health(runs: xr.Dataset):
     """Calibration iterations, replaced spikes and rejections, run by run."""
     index = np.arange(runs.sizes["run"])
     rejected = (runs["flags"].values.astype(int) & FLAG_REJECTED) != 0
-    fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+    fig, axes = subplots(2, 1, figsize=(10, 5.5), sharex=True)
     axes[0].plot(index[~rejected], runs["calibration_iterations"].values[~rejected], ".", label="reduced")
     if rejected.any():
         axes[0].plot(index[rejected], np.zeros(rejected.sum()), "rx", ms=8, label="rejected")

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from .figure import colormap, subplots
 
 #: The paper's colour range for C_P (Sect. 3: red 1.0, blue -2.5).
 CP_RANGE = (-2.5, 1.0)
@@ -28,8 +26,8 @@ def _label(ds):
 def cp_maps(datasets, title):
     """C_P maps side by side on the paper's colour scale; masked pixels dark grey."""
     n = len(datasets)
-    fig, axes = plt.subplots(1, n, figsize=(3.6 * n + 1.2, 4.6), squeeze=False)
-    cmap = plt.get_cmap("jet").with_extremes(bad="0.15")
+    fig, axes = subplots(1, n, figsize=(3.6 * n + 1.2, 4.6), squeeze=False)
+    cmap = colormap("jet").with_extremes(bad="0.15")
     image = None
     for ax, ds in zip(axes[0], datasets):
         rows, cols = _crop(ds)
@@ -50,10 +48,10 @@ def calibration_curves(calibration, chamber):
     t_k, p_pa, intensity = (np.asarray(v, dtype=float) for v in chamber)
     y = calibration.i_ref / intensity
     x = p_pa / calibration.p_ref_pa
-    fig, axes = plt.subplots(2, 1, figsize=(8, 7.5), sharex=True, gridspec_kw={"height_ratios": [2.2, 1]})
+    fig, axes = subplots(2, 1, figsize=(8, 7.5), sharex=True, gridspec_kw={"height_ratios": [2.2, 1]})
     for k, tk in enumerate(np.unique(t_k)):
         sel = t_k == tk
-        color = plt.get_cmap("coolwarm")(k / max(len(np.unique(t_k)) - 1, 1))
+        color = colormap("coolwarm")(k / max(len(np.unique(t_k)) - 1, 1))
         axes[0].plot(x[sel], y[sel], "o", color=color, label=f"{tk:.2f} K")
         xs = np.linspace(x.min(), x.max(), 50)
         axes[0].plot(xs, calibration.a(tk) + calibration.b(tk) * xs, "-", color=color, lw=1)
@@ -75,7 +73,7 @@ def registration_vectors(datasets, *, magnify=200.0):
     n = len(datasets)
     cols = min(4, n)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.8 * cols, 3.8 * rows), squeeze=False)
+    fig, axes = subplots(rows, cols, figsize=(3.8 * cols, 3.8 * rows), squeeze=False)
     for k, ax in enumerate(axes.flat):
         if k >= n:
             ax.set_visible(False)
@@ -98,8 +96,14 @@ def registration_vectors(datasets, *, magnify=200.0):
 
 
 def tap_comparison(datasets):
-    """Tap pressure against PSP pressure around each tap, before and after the in-situ fit."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    """Tap pressure against PSP pressure around each tap, before and after the in-situ fit.
+
+    Conditions without taps are left out; None when no condition has any.
+    """
+    datasets = [d for d in datasets if "tap_pressure" in d and d["tap_pressure"].size]
+    if not datasets:
+        return None
+    fig, axes = subplots(1, 2, figsize=(11, 5))
     lo, hi = np.inf, -np.inf
     for k, ds in enumerate(datasets):
         tap = ds["tap_pressure"].values / 1e3
@@ -129,8 +133,8 @@ def surface_maps(datasets):
         return None
     cols = min(4, len(items))
     rows = int(np.ceil(len(items) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.3 * rows + 0.8), squeeze=False, sharex=True, sharey=True)
-    cmap = plt.get_cmap("jet").with_extremes(bad="0.85")
+    fig, axes = subplots(rows, cols, figsize=(4.2 * cols, 3.3 * rows + 0.8), squeeze=False, sharex=True, sharey=True)
+    cmap = colormap("jet").with_extremes(bad="0.85")
     image = None
     for k, ax in enumerate(axes.flat):
         if k >= len(items):
@@ -153,22 +157,73 @@ def surface_maps(datasets):
     return fig
 
 
+#: Attitudes closer than this are one attitude when grouping conditions for the layouts. [deg]
+ATTITUDE_TOLERANCE_DEG = 0.5
+
+
+def _groups(datasets, key):
+    """Conditions grouped by an attitude (rounded to the tolerance), largest group first."""
+    groups: dict[float, list] = {}
+    for ds in datasets:
+        value = float(ds.attrs[key])
+        if key == "sigma_deg":
+            value %= 360.0
+        anchor = next((g for g in groups if abs(g - value) <= ATTITUDE_TOLERANCE_DEG), value)
+        groups.setdefault(anchor, []).append(ds)
+    # The paper's layouts: the most conditions first; among equals the larger angle
+    # (alpha 90 and sigma 60 in the paper are where the seams act most).
+    return sorted(groups.items(), key=lambda item: (-len(item[1]), -item[0]))
+
+
+def layout_conditions(datasets) -> dict:
+    """Choose, by rule, the conditions of the two C_P layouts of the paper.
+
+    ``"sigma_sweep"`` (Fig. 5 style): the angle of attack with the most seamed conditions,
+    its lace angles in order, preceded by any smooth-ellipsoid condition at that alpha.
+    ``"alpha_sweep"`` (Fig. 6 style): the lace angle with the most seamed conditions at
+    distinct angles of attack, when it has at least two. Works for any campaign: a single
+    condition gives a one-panel sigma sweep.
+
+    Returns
+    -------
+    dict
+        ``{"sigma_sweep": (alpha_deg, [Dataset, ...]), "alpha_sweep": (sigma_deg, [...])}``,
+        each present only when it has a condition.
+    """
+    seamed = [d for d in datasets if d.attrs.get("surface") != "ellipsoid"]
+    smooth = [d for d in datasets if d.attrs.get("surface") == "ellipsoid"]
+    chosen = {}
+    by_alpha = _groups(seamed, "alpha_deg") or _groups(smooth, "alpha_deg")
+    if by_alpha:
+        alpha, members = by_alpha[0]
+        members = sorted(members, key=lambda d: d.attrs["sigma_deg"])
+        if members[0].attrs.get("surface") != "ellipsoid":
+            members = [d for d in smooth if abs(d.attrs["alpha_deg"] - alpha) <= ATTITUDE_TOLERANCE_DEG] + members
+        chosen["sigma_sweep"] = (alpha, members)
+    by_sigma = [(s, m) for s, m in _groups(seamed, "sigma_deg") if len({round(d.attrs["alpha_deg"], 1) for d in m}) >= 2]
+    if by_sigma:
+        sigma, members = by_sigma[0]
+        chosen["alpha_sweep"] = (sigma, sorted(members, key=lambda d: d.attrs["alpha_deg"]))
+    return chosen
+
+
 def psp_figures(datasets: dict, calibration, chamber) -> dict:
-    """Every PSP QA figure, by file stem."""
+    """Every PSP QA figure, by file stem (a figure with nothing to show is left out)."""
     items = list(datasets.values())
     figures = {}
-    fig5 = [d for d in items if d.attrs["alpha_deg"] == 90.0]
-    fig5.sort(key=lambda d: (d.attrs["surface"] != "ellipsoid", d.attrs["sigma_deg"]))
-    if fig5:
-        figures["psp_cp_fig5_alpha90"] = cp_maps(fig5, "C_P at alpha 90 deg against lace angle (cf. paper Fig. 5): low pressure beside the seam only at sigma 60")
-    fig6 = [d for d in items if d.attrs["sigma_deg"] == 60.0 and d.attrs["surface"] == "seamed" and d.attrs["alpha_deg"] < 90.0]
-    fig6.sort(key=lambda d: d.attrs["alpha_deg"])
-    if fig6:
-        figures["psp_cp_fig6_sigma60"] = cp_maps(fig6, "C_P at sigma 60 deg against angle of attack (cf. paper Fig. 6): low pressure at alpha 60 only")
+    layouts = layout_conditions(items)
+    if "sigma_sweep" in layouts:
+        alpha, members = layouts["sigma_sweep"]
+        figures["psp_cp_sigma_sweep"] = cp_maps(members, f"C_P at alpha {alpha:g} deg against lace angle (cf. paper Fig. 5: alpha 90, low pressure beside the seam at sigma 60)")
+    if "alpha_sweep" in layouts:
+        sigma, members = layouts["alpha_sweep"]
+        figures["psp_cp_alpha_sweep"] = cp_maps(members, f"C_P at sigma {sigma:g} deg against angle of attack (cf. paper Fig. 6: sigma 60, low pressure at alpha 60)")
     surface = surface_maps(items)
     if surface is not None:
         figures["psp_cp_surface"] = surface
     figures["psp_calibration"] = calibration_curves(calibration, chamber)
     figures["psp_registration"] = registration_vectors(items)
-    figures["psp_taps"] = tap_comparison(items)
+    taps = tap_comparison(items)
+    if taps is not None:
+        figures["psp_taps"] = taps
     return figures

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import matplotlib
+import warnings
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import xarray as xr  # noqa: E402
+import numpy as np
+import xarray as xr
+
+from .figure import new_figure, subplots
 
 
 def _xyz(ds):
@@ -17,7 +17,7 @@ def _xyz(ds):
 
 def side_and_top_views(flight: xr.Dataset, no_side_force: xr.Dataset | None = None):
     """Height and lateral position against down-field distance, with and without C_Y."""
-    fig, axes = plt.subplots(2, 1, figsize=(9, 7.5), sharex=True)
+    fig, axes = subplots(2, 1, figsize=(9, 7.5), sharex=True)
     x, y, h = _xyz(flight)
     axes[0].plot(x, h, color="C0", label="with seam side force")
     axes[1].plot(x, y, color="C0", label="with seam side force")
@@ -42,7 +42,7 @@ def side_and_top_views(flight: xr.Dataset, no_side_force: xr.Dataset | None = No
 
 def three_d_view(flight: xr.Dataset, *, every_s: float = 0.25, axis_length_m: float = 1.2):
     """The flight in 3-D with the ball's long axis drawn along the path (cf. paper Fig. 10)."""
-    fig = plt.figure(figsize=(8.5, 7))
+    fig = new_figure(figsize=(8.5, 7))
     ax = fig.add_subplot(projection="3d")
     x, y, h = _xyz(flight)
     ax.plot(x, y, h, color="C0", lw=1.5)
@@ -67,7 +67,7 @@ def three_d_view(flight: xr.Dataset, *, every_s: float = 0.25, axis_length_m: fl
 def angles_against_time(flight: xr.Dataset):
     """Angle of attack, lace angle and side-force coefficient against time."""
     t = flight["t"].values
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    fig, axes = subplots(3, 1, figsize=(9, 8), sharex=True)
     axes[0].plot(t, flight["alpha"].values, color="C0")
     axes[0].set_ylabel("angle of attack alpha [deg]")
     axes[0].set_ylim(0, 180)
@@ -89,16 +89,19 @@ def spin_sweep_figure(sweep: xr.Dataset):
     """Lateral deviation against spin rate over initial roll angles: the paper's claim."""
     spins = sweep["spin_rate"].values
     lateral = sweep["lateral_deviation"].values  # (spin, roll)
-    fig, axes = plt.subplots(2, 1, figsize=(9, 7.5), sharex=True)
+    fig, axes = subplots(2, 1, figsize=(9, 7.5), sharex=True)
     for j, roll in enumerate(sweep["roll"].values):
         axes[0].plot(spins, lateral[:, j], "o-", ms=3, lw=0.8, alpha=0.7, label=f"roll {roll:g} deg" if j % 3 == 0 else None)
     axes[0].set_ylabel("lateral deviation at landing [m]")
     axes[0].set_title("Each line: one initial roll angle (where the lace starts)")
     axes[0].legend(fontsize=7, ncol=2)
     seam = sweep["seam_lateral_deviation"].values
-    axes[1].plot(spins, np.nanstd(lateral, axis=1), "o-", color="C3", label="spread over roll angle (std)")
-    axes[1].plot(spins, np.sqrt(np.nanmean(seam**2, axis=1)), "s--", color="C4", label="seam side-force share (rms over roll)")
-    axes[1].plot(spins, np.nanmax(np.abs(seam), axis=1), "^:", color="C5", label="seam side-force share (max over roll)")
+    with warnings.catch_warnings():  # a spin whose kicks all failed is NaN (reported by the stage)
+        warnings.simplefilter("ignore", RuntimeWarning)
+        spread, seam_rms, seam_max = np.nanstd(lateral, axis=1), np.sqrt(np.nanmean(seam**2, axis=1)), np.nanmax(np.abs(seam), axis=1)
+    axes[1].plot(spins, spread, "o-", color="C3", label="spread over roll angle (std)")
+    axes[1].plot(spins, seam_rms, "s--", color="C4", label="seam side-force share (rms over roll)")
+    axes[1].plot(spins, seam_max, "^:", color="C5", label="seam side-force share (max over roll)")
     axes[1].set_ylabel("lateral deviation [m]")
     axes[1].set_xlabel("spin rate [rev/s]")
     axes[1].legend(fontsize=8)

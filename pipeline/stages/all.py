@@ -1,16 +1,34 @@
-"""Every stage in order, each skipped when its inputs and parameters are unchanged."""
+"""Running stages: each stage's inputs and parameters declared once, one way to run them.
+
+Every stage command (``tables``, ``psp``, ``trajectory``, ``qa``) and the whole-campaign
+``all`` go through :func:`execute`: it skips a fresh stage (``all`` only), runs it, and
+keeps the record of :mod:`pipeline.stages.state` (so stale products are removed whichever
+command ran the stage). A refused write or a busy output folder is not a stage failure:
+it propagates, and the command ends with exit status 2.
+"""
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 from ..config import PspParameters, ReductionParameters
-from ..errors import PipelineError
+from ..errors import OutputBusyError, PipelineError, ProductWriteError
 from ..io import find_balance_logs
 from .report import StageReport
-from .state import fresh_record, record_stage, stage_key
+from .state import fresh_record, read_state, record_failure, record_stage, stage_key
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    """What a stage reads, how it is parametrised, and how to run it."""
+
+    stage: str  # the record's name: "tables", "psp", "trajectory:<kick stem>", "qa"
+    inputs: tuple[Path, ...]
+    parameters: dict
+    run: Callable[[], StageReport]
 
 
 @dataclass
@@ -21,83 +39,127 @@ class StageOutcome:
     figures: dict = field(default_factory=dict)
     failures: list = field(default_factory=list)
     note: str = ""
+    wrote: int = 0  # products written (or kept, when skipped)
+
+    @property
+    def label(self) -> str:
+        return self.stage.split(":", 1)[0]
 
 
 def _files(folder: Path, pattern="*"):
     return sorted(p for p in folder.rglob(pattern) if p.is_file()) if folder.is_dir() else []
 
 
-def _run(out_dir, stage, inputs, parameters, runner, force) -> StageOutcome:
+def _existing(paths):
+    return tuple(p for p in paths if p.is_file())
+
+
+def tables_spec(raw_dir, out_dir, *, plots=True, workers=None, parameters=ReductionParameters()) -> StageSpec:
+    """The balance stage: campaign, calibration and every log."""
+    from .tables import run_tables
+
+    raw_dir, out_dir = Path(raw_dir), Path(out_dir)
+    inputs = _existing([raw_dir / "campaign.toml", raw_dir / "balance" / "calibration.toml", *find_balance_logs(raw_dir)])
+    return StageSpec(
+        "tables", inputs, {"reduction": parameters.as_dict(), "plots": plots},
+        lambda: run_tables(raw_dir, out_dir, parameters=parameters, plots=plots, workers=workers),
+    )
+
+
+def psp_spec(raw_dir, out_dir, *, plots=True, parameters=PspParameters()) -> StageSpec:
+    """The PSP stage: campaign and everything under ``psp/``."""
+    from .psp import run_psp
+
+    raw_dir, out_dir = Path(raw_dir), Path(out_dir)
+    inputs = _existing([raw_dir / "campaign.toml", *_files(raw_dir / "psp")])
+    return StageSpec("psp", inputs, {"psp": parameters.as_dict(), "plots": plots}, lambda: run_psp(raw_dir, out_dir, parameters=parameters, plots=plots))
+
+
+def trajectory_spec(tables, kick_path, out_dir, *, plots=True, sweep=True, workers=None) -> StageSpec:
+    """One kick flown from a table (its record is per kick file, so kicks coexist)."""
+    from .trajectory import run_trajectory
+
+    tables, kick_path = Path(tables), Path(kick_path)
+    return StageSpec(
+        f"trajectory:{kick_path.stem}", _existing([tables, kick_path]), {"plots": plots, "sweep": sweep},
+        lambda: run_trajectory(tables, kick_path, out_dir, plots=plots, sweep=sweep, workers=workers),
+    )
+
+
+def qa_spec(raw_dir, out_dir) -> StageSpec:
+    """The report page: every product, and what the other stages last recorded."""
+    from .qa import run_qa
+
+    raw_dir, out_dir = Path(raw_dir), Path(out_dir)
+    products = [p for p in _files(out_dir) if p.relative_to(out_dir).parts[0] != "qa" and not p.name.startswith(".")]
+    inputs = _existing([*products, *_files(out_dir / "qa", "*.png"), raw_dir / "campaign.toml"])
+    stages = {name: {"status": e.get("status"), "failures": e.get("failures", [])} for name, e in read_state(out_dir).items() if name != "qa"}
+    return StageSpec("qa", inputs, {"page": 2, "stages": stages}, lambda: run_qa(raw_dir, out_dir))
+
+
+def execute(spec: StageSpec, out_dir, *, force=True) -> StageOutcome:
+    """Run one stage (or skip it when fresh and not ``force``) and keep its record."""
     start = time.perf_counter()
-    key = stage_key(stage, inputs, parameters)
-    entry = None if force else fresh_record(out_dir, stage, key)
+    key = stage_key(spec.stage, spec.inputs, spec.parameters)
+    entry = None if force else fresh_record(out_dir, spec.stage, key)
     if entry is not None:
-        return StageOutcome(stage, "skipped (unchanged)", 0.0, entry.get("figures", {}), entry.get("failures", []))
+        return StageOutcome(spec.stage, "skipped (unchanged)", 0.0, entry.get("figures", {}), entry.get("failures", []), wrote=len(entry.get("products", {})))
     try:
-        report: StageReport = runner()
+        report: StageReport = spec.run()
+    except (ProductWriteError, OutputBusyError):
+        raise
     except PipelineError as exc:
-        return StageOutcome(stage, "failed", time.perf_counter() - start, failures=[str(exc)])
-    record_stage(out_dir, stage, key, report.products, report.figures, report.failures)
-    return StageOutcome(stage, "ran", time.perf_counter() - start, report.figures, report.failures)
+        record_failure(out_dir, spec.stage, [str(exc)])
+        return StageOutcome(spec.stage, "failed", time.perf_counter() - start, failures=[str(exc)])
+    record_stage(out_dir, spec.stage, key, report.products, report.figures, report.failures)
+    return StageOutcome(spec.stage, "ran", time.perf_counter() - start, report.figures, report.failures, wrote=len(report.products))
 
 
 def run_all(raw_dir, out_dir, *, kick_path, force=False) -> list[StageOutcome]:
     """tables, psp, trajectory (with figures and the spin sweep), qa."""
-    from .psp import run_psp
-    from .qa import run_qa
-    from .tables import run_tables
-    from .trajectory import run_trajectory
-
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
     outcomes = []
-    campaign_file = raw_dir / "campaign.toml"
-    logs = find_balance_logs(raw_dir)
-    if logs:
-        inputs = [campaign_file, raw_dir / "balance" / "calibration.toml", *logs]
-        params = {"reduction": ReductionParameters().as_dict(), "plots": True}
-        outcomes.append(_run(out_dir, "tables", [p for p in inputs if p.exists()], params, lambda: run_tables(raw_dir, out_dir), force))
+    if find_balance_logs(raw_dir):
+        outcomes.append(execute(tables_spec(raw_dir, out_dir), out_dir, force=force))
     else:
         outcomes.append(StageOutcome("tables", "not applicable", note="no balance logs in the campaign"))
-    psp_files = _files(raw_dir / "psp")
-    if psp_files:
-        params = {"psp": PspParameters().as_dict(), "plots": True}
-        outcomes.append(_run(out_dir, "psp", [campaign_file, *psp_files], params, lambda: run_psp(raw_dir, out_dir), force))
+    if _files(raw_dir / "psp"):
+        outcomes.append(execute(psp_spec(raw_dir, out_dir), out_dir, force=force))
     else:
         outcomes.append(StageOutcome("psp", "not applicable", note="no PSP data in the campaign"))
     table = out_dir / "tables" / "coefficients.nc"
-    if table.exists() and outcomes[0].status != "failed":
-        params = {"plots": True, "sweep": True}
-        outcomes.append(
-            _run(out_dir, "trajectory", [table, Path(kick_path)], params, lambda: run_trajectory(table, kick_path, out_dir, plots=True, sweep=True), force)
-        )
+    if outcomes[0].status in ("ran", "skipped (unchanged)") and table.exists():
+        outcomes.append(execute(trajectory_spec(table, kick_path, out_dir), out_dir, force=force))
+    elif outcomes[0].status == "failed":
+        outcomes.append(StageOutcome("trajectory", "not applicable", note="the tables stage failed"))
     else:
         outcomes.append(StageOutcome("trajectory", "not applicable", note="no coefficient table"))
-    products = [p for p in _files(out_dir) if "qa" not in p.relative_to(out_dir).parts[:1] and not p.name.startswith(".")]
-    qa_inputs = products + _files(out_dir / "qa", "*.png") + ([campaign_file] if campaign_file.exists() else [])
-    outcomes.append(_run(out_dir, "qa", qa_inputs, {"page": 1}, lambda: run_qa(raw_dir, out_dir), force))
+    outcomes.append(execute(qa_spec(raw_dir, out_dir), out_dir, force=force))
     return outcomes
 
 
 def summary_lines(outcomes, raw_dir, out_dir) -> list[str]:
-    """A one-screen summary of a whole-campaign run."""
+    """A one-screen summary of a whole-campaign run (stdout; the failures go to stderr)."""
     lines = [f"campaign {raw_dir} -> {out_dir}"]
     for o in outcomes:
         f = o.figures
-        if o.stage == "tables" and f:
-            detail = f"{f.get('runs_reduced', '?')} wind-on runs reduced, {f.get('runs_rejected', '?')} rejected; table {f.get('table_shape')} with {f.get('table_nan_points')} NaN points"
-        elif o.stage == "psp" and f:
-            detail = (f"{f.get('conditions_processed', '?')} conditions; registration RMS <= {f.get('registration_rms_px_max', '?')} px; "
+        if o.status == "failed":
+            detail = "could not run (see stderr)"
+        elif o.label == "tables" and f:
+            shape = " x ".join(str(n) for n in f.get("table_shape", ()))
+            detail = f"{f.get('runs_reduced', '?')} wind-on runs reduced, {f.get('runs_rejected', '?')} rejected; table {shape} (alpha x sigma) with {f.get('table_nan_points')} NaN points"
+        elif o.label == "psp" and f:
+            detail = (f"{f.get('conditions_processed', '?')} conditions, {f.get('conditions_failed', 0)} failed; registration RMS <= {f.get('registration_rms_px_max', '?')} px; "
                       f"tap residual RMS after correction <= {f.get('tap_rms_after_pa_max', '?')} Pa")
-        elif o.stage == "trajectory" and f:
+        elif o.label == "trajectory" and f:
             detail = f"hang time {f.get('hang_time_s')} s, max height {f.get('max_height_m')} m, lateral deviation {f.get('lateral_deviation_m')} m"
-        elif o.stage == "qa" and o.status != "failed":
+        elif o.label == "qa":
             detail = f"{out_dir}/qa/index.html ({f.get('figures_on_page', '?')} figures, {f.get('missing_on_page', 0)} missing)"
         else:
             detail = o.note
         timing = f" [{o.seconds:.1f} s]" if o.status == "ran" else ""
-        lines.append(f"  {o.stage:<10} {o.status:<20} {detail}{timing}")
+        lines.append(f"  {o.label:<10} {o.status:<20} {detail}{timing}")
     failures = [line for o in outcomes for line in o.failures]
     if failures:
-        lines.append(f"  {len(failures)} input(s) failed:")
-        lines.extend(f"    {line}" for line in failures)
+        lines.append(f"  {len(failures)} problem(s), one line each on stderr")
     return lines

@@ -62,6 +62,9 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
     scale = campaign.psp.model_scale
     semi_axes = np.array([campaign.model.length_m / 2, campaign.model.diameter_m / 2, campaign.model.diameter_m / 2]) * scale
     _, markers = read_markers(raw_dir)
+    if len(markers) < parameters.min_markers:
+        # A campaign-level problem: no condition could find a pose, so say it once.
+        raise RawDataError(raw_dir / "psp" / "markers.csv", f"holds {len(markers)} markers; a camera pose needs at least {parameters.min_markers}")
     t_k, p_pa, intensity, cal_path = read_paint_calibration(raw_dir)
     try:
         calibration = fit_paint_calibration(
@@ -84,7 +87,9 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
             inputs = _condition_inputs(meta, (cam.height_px, cam.width_px))
             result = reduce_condition(inputs, camera_matrix, distortion, markers, semi_axes, calibration, parameters)
         except (RawDataError, ConditionError) as exc:
-            report.fail(f"condition {folder.name}: {exc}")
+            # A raw-data error names its file (inside the condition's folder); a reduction
+            # failure is the condition's as a whole.
+            report.fail(str(exc) if isinstance(exc, RawDataError) else f"{folder}: {exc}")
             continue
         ds = condition_dataset(
             result,
@@ -113,6 +118,7 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
         report.products.append(write_dataset_atomic(ds, out_dir / "psp" / f"{meta.id}.nc"))
         datasets[meta.id] = ds
     report.figures["conditions_processed"] = len(datasets)
+    report.figures["conditions_failed"] = len(folders) - len(datasets)
     if datasets:
         report.figures["registration_rms_px_max"] = round(max(d.attrs["registration_rms_px"] for d in datasets.values()), 3)
         report.figures["tap_rms_after_pa_max"] = round(max(d.attrs["tap_residual_rms_after_pa"] for d in datasets.values()), 1)

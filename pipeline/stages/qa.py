@@ -15,6 +15,7 @@ from ..io.text import write_text_atomic
 from ..io.netcdf import read_dataset
 from ..qa.report import Figure, Section, render_report
 from .report import StageReport
+from .state import read_state, stage_products
 
 CAPTIONS = {
     "balance_zero_drift": ("Electrical zero drift", "Each bridge's zero over the session, from the no-load acquisitions. Good: a few micro-V/V, smooth, with no-load acquisitions at the start and the end (the reduction interpolates linearly between them)."),
@@ -25,9 +26,9 @@ CAPTIONS = {
     "psp_calibration": ("Paint calibration", "Chamber data I_ref/I against P/P_ref per temperature with the fitted A(T) + B(T) P/P_ref. Good: straight parallel-ish lines, residuals of order 1e-3 without a trend."),
     "psp_registration": ("Registration residuals", "Marker residuals after mapping wind-on onto wind-off through the model (vectors magnified). Good: RMS well under 1 px, no systematic pattern."),
     "psp_taps": ("Pressure taps", "Tap pressure against PSP pressure around each tap, before and after the in-situ correction. Good: after the correction the points lie on the line within a few tens of Pa."),
-    "psp_cp_fig5_alpha90": ("C_P at alpha 90 deg (paper Fig. 5)", "Smooth ellipsoid and lace angles 0, 30, 60 deg on the paper's scale (-2.5 to 1.0). Good: a stagnation line in red, and a deep low-pressure region beside the seam only at sigma 60."),
+    "psp_cp_sigma_sweep": ("C_P against lace angle (paper Fig. 5 style)", "The angle of attack with the most conditions (its value is in the figure's title), the smooth ellipsoid first when there is one, then each lace angle, on the paper's scale (-2.5 to 1.0). Good (paper, alpha 90): a stagnation line in red, and a deep low-pressure region beside the seam only at sigma 60."),
     "psp_cp_surface": ("C_P on the body surface", "Every condition unwrapped onto azimuth from the lace and axial position, so conditions can be compared on the body itself. Good: the stagnation region centred on the dashed line (azimuth = sigma), and at alpha 90 / sigma 60 a low-pressure band just beyond the seam that stands 60 deg from it."),
-    "psp_cp_fig6_sigma60": ("C_P at sigma 60 deg (paper Fig. 6)", "Angles of attack 0, 30, 60 deg. Good: low pressure beside the seam at alpha 60 only."),
+    "psp_cp_alpha_sweep": ("C_P against angle of attack (paper Fig. 6 style)", "The lace angle with the most conditions at different angles of attack (its value is in the title). Good (paper, sigma 60): low pressure beside the seam at alpha 60 only."),
     "trajectory_spin_sweep": ("Spin sweep", "Lateral deviation at landing against spin rate, one line per initial roll angle, and the seam side force's own share. Good (the paper's claim): the spread over roll grows for the slowest spins."),
 }
 TRAJECTORY_CAPTIONS = {
@@ -46,9 +47,31 @@ def _figure(qa_dir: Path, stem: str, title: str, caption: str, section: Section,
 
 def _fmt(value, digits=3):
     try:
-        return f"{float(value):.{digits}g}"
+        number = float(value)
     except (TypeError, ValueError):
         return str(value)
+    return f"{number:.{digits}g}" if np.isfinite(number) else "unknown"
+
+
+def _current(out_dir: Path, stage: str, pattern: str) -> list[Path]:
+    """The products matching ``pattern`` that the latest recorded runs of ``stage`` wrote
+    (every match in the folder when no run of the stage is recorded there)."""
+    recorded = stage_products(out_dir, stage)
+    if recorded is None:
+        return sorted(out_dir.glob(pattern))
+    return [p for p in recorded if p.match(pattern) and p.exists()]
+
+
+def _latest_run_table(out_dir):
+    """Stage statuses and every input that failed, as the latest runs recorded them."""
+    rows, failures = [], []
+    order = {"tables": 0, "psp": 1, "trajectory": 2}
+    for name, entry in sorted(read_state(out_dir).items(), key=lambda item: (order.get(item[0].split(":")[0], 3), item[0])):
+        if name == "qa":
+            continue
+        rows.append([name, entry.get("status", "?"), len(entry.get("products", {})), len(entry.get("failures", []))])
+        failures.extend(f"{name}: {line}" for line in entry.get("failures", []))
+    return rows, failures
 
 
 def run_qa(raw_dir, out_dir) -> StageReport:
@@ -68,6 +91,11 @@ def run_qa(raw_dir, out_dir) -> StageReport:
             ("Model (full-size ball)", ["length [m]", "diameter [m]", "S [m^2]", "l [m]", "mass [kg]"],
              [[model.length_m, model.diameter_m, model.reference_area_m2, model.reference_length_m, model.mass_kg]])
         )
+    rows, failures = _latest_run_table(out_dir)
+    if rows:
+        overview.tables.append(("Latest run of each stage", ["stage", "status", "products", "inputs that failed"], rows))
+    if failures:
+        overview.missing.extend(f"Failed in the latest run, {line}" for line in failures)
     balance = Section("Balance health")
     coefficients = Section("Aerodynamic coefficients")
     psp = Section("Pressure-sensitive paint")
@@ -97,21 +125,29 @@ def run_qa(raw_dir, out_dir) -> StageReport:
     for stem in ("balance_cy_vs_sigma", "balance_coefficients_vs_alpha"):
         _figure(qa_dir, stem, *CAPTIONS[stem], coefficients, "run make tables")
 
-    psp_files = sorted((out_dir / "psp").glob("*.nc"))
+    psp_files = _current(out_dir, "psp", "psp/*.nc")
+    any_taps = False
     if psp_files:
         rows = []
         for path in psp_files:
-            a = read_dataset(path).attrs
+            cond = read_dataset(path)
+            any_taps = any_taps or cond.sizes.get("tap", 0) > 0
+            a = cond.attrs
             rows.append([a.get("condition"), _fmt(a.get("alpha_deg")), _fmt(a.get("sigma_deg")), a.get("surface"), f"{a.get('registration_rms_px', np.nan):.3f}",
                          a.get("valid_pixels"), f"{a.get('tap_residual_rms_before_pa', np.nan):.0f}", f"{a.get('tap_residual_rms_after_pa', np.nan):.0f}", a.get("tap_correction")])
         overview.tables.append(("PSP conditions", ["condition", "alpha [deg]", "sigma [deg]", "surface", "registration RMS [px]", "valid pixels", "tap RMS before [Pa]", "tap RMS after [Pa]", "correction"], rows))
         report.figures["psp_conditions"] = len(psp_files)
     else:
         psp.missing.append("No PSP products (run make psp, with a campaign that has PSP data).")
-    for stem in ("psp_calibration", "psp_registration", "psp_taps", "psp_cp_fig5_alpha90", "psp_cp_fig6_sigma60", "psp_cp_surface"):
+    for stem in ("psp_calibration", "psp_registration", "psp_taps", "psp_cp_sigma_sweep", "psp_cp_alpha_sweep", "psp_cp_surface"):
+        if stem == "psp_taps" and psp_files and not any_taps:
+            psp.intro = "No condition has pressure taps: the in-situ correction was not applied and there is no tap figure."
+            continue
+        if stem == "psp_cp_alpha_sweep" and psp_files and not (qa_dir / f"{stem}.png").exists():
+            continue  # a campaign with one angle of attack per lace angle has no alpha sweep
         _figure(qa_dir, stem, *CAPTIONS[stem], psp, "run make psp")
 
-    summaries = sorted((out_dir / "trajectory").glob("*.json"))
+    summaries = _current(out_dir, "trajectory", "trajectory/*.json")
     if summaries:
         rows = []
         for path in summaries:
@@ -137,4 +173,5 @@ def run_qa(raw_dir, out_dir) -> StageReport:
     report.products.append(write_text_atomic(page, qa_dir / "index.html"))
     report.figures["figures_on_page"] = sum(len(s.figures) for s in (balance, coefficients, psp, flight))
     report.figures["missing_on_page"] = sum(len(s.missing) for s in (balance, coefficients, psp, flight))
+    report.figures["problems_on_page"] = len(failures)
     return report

@@ -32,7 +32,7 @@ from ..balance.bridge import clipped_sample_count
 from ..balance.zero import interpolate_zero
 from ..config import BalanceCalibration, CampaignConfig, ReductionParameters
 from ..errors import RawDataError
-from ..io import find_balance_logs, read_balance_log, read_balance_log_header, read_calibration, read_campaign
+from ..io import find_balance_logs, read_balance_log, read_balance_log_header, read_balance_log_identity, read_calibration, read_campaign
 from ..io.figures import save_figure
 from ..io.netcdf import write_dataset_atomic
 from ..provenance import cf_global_attrs, input_hashes, provenance_attrs
@@ -180,17 +180,33 @@ def reduce_balance_campaign(raw_dir, campaign: CampaignConfig, calibration: Bala
         raise RawDataError(Path(raw_dir) / "balance" / "runs", "no balance logs (*.h5)")
     headers = {}
     seen = {}
+    refused = []  # (identity, reason) of the logs refused at the header check
     for path in paths:
         try:
             header = read_balance_log_header(path)
         except RawDataError as exc:
             report.fail(str(exc))
+            refused.append((read_balance_log_identity(path), exc.reason))
             continue
         if header.run_id in seen:
             report.fail(f"{path}: run_id {header.run_id!r} already used by {seen[header.run_id].name}; ignored")
             continue
         seen[header.run_id] = path
         headers[header.run_id] = header
+
+    # A refused log stays visible: a wind-off (by its kind, or because a wind-on names it)
+    # explains its wind-on's rejection; any other, unless a no-load, is a rejected run.
+    named_wind_offs = {h.wind_off_run for h in headers.values() if h.kind == "wind_on"}
+    refused_wind_off: dict[str, str] = {}
+    unreadable: list[RunRecord] = []
+    for who, reason in refused:
+        if who.kind == "wind_off" or (who.kind == "unknown" and who.run_id in named_wind_offs and who.run_id not in headers):
+            refused_wind_off[who.run_id] = f"its wind-off run {who.run_id} ({who.path.name}) could not be read"
+        elif who.kind != "no_load":
+            unreadable.append(
+                RunRecord(run_id=who.run_id, wind_off_run="", alpha_deg=who.alpha_deg, sigma_deg=who.sigma_deg,
+                          start_s=who.start_s, flags=FLAG_REJECTED, reason=reason)
+            )
 
     # Electrical zero from the no-load acquisitions.
     zero_ids, zero_times, zero_outputs = [], [], []
@@ -211,7 +227,7 @@ def reduce_balance_campaign(raw_dir, campaign: CampaignConfig, calibration: Bala
     wind_on = sorted((h for h in headers.values() if h.kind == "wind_on"), key=lambda h: h.start_s)
     needed = sorted({h.wind_off_run for h in wind_on} & {k for k, h in headers.items() if h.kind == "wind_off"})
     tare_jobs = [(headers[run_id], zero, calibration, parameters) for run_id in needed]
-    tares: dict[str, WindOffTare | str] = {}
+    tares: dict[str, WindOffTare | str] = dict(refused_wind_off)
     for run_id, (tare, failure) in zip(needed, _map(_tare_job, tare_jobs, workers, "wind-off tares")):
         if failure:
             report.fail(failure)
@@ -223,7 +239,7 @@ def reduce_balance_campaign(raw_dir, campaign: CampaignConfig, calibration: Bala
         (h, headers.get(h.wind_off_run), tares.get(h.wind_off_run), zero, calibration, parameters, campaign.model, h is target)
         for h in wind_on
     ]
-    records: list[RunRecord] = []
+    records: list[RunRecord] = list(unreadable)
     spectrum = None
     for record, failure, run_spectrum in _map(_wind_on_job, jobs, workers, "wind-on runs"):
         records.append(record)
@@ -231,8 +247,9 @@ def reduce_balance_campaign(raw_dir, campaign: CampaignConfig, calibration: Bala
             report.fail(failure)
         if run_spectrum is not None:
             spectrum = run_spectrum
-    if not records:
+    if len(records) == len(unreadable):
         raise RawDataError(Path(raw_dir) / "balance" / "runs", "no wind_on acquisition could be read")
+    records.sort(key=lambda r: (np.isnan(r.start_s), r.start_s, r.run_id))
     ds = runs_dataset(records, zero.times, zero.outputs, zero.run_ids, spectrum)
     planned = [(h.alpha_deg, h.sigma_deg) for h in headers.values() if h.kind == "wind_off"]
     return ds, [headers[k].path for k in headers], planned

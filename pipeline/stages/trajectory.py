@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import warnings
 import sys
 from pathlib import Path
 
@@ -12,7 +13,7 @@ import xarray as xr
 from tqdm import tqdm
 
 from ..config import KickConfig
-from ..errors import ProductError
+from ..errors import ConfigError, ProductError
 from ..io.figures import save_figure
 from ..io.kick import read_kick
 from ..io.text import write_json_atomic, write_text_atomic
@@ -21,12 +22,9 @@ from ..provenance import cf_global_attrs, file_sha256, provenance_attrs
 from ..tables import validate_coefficient_table
 from ..trajectory.aerodynamics import CoefficientLookup
 from ..trajectory.batch import simulate_batch, spin_sweep_kicks
-from ..trajectory.flight import flight_dataset, flight_summary, simulate_flight
+from ..trajectory.flight import FlightError, flight_dataset, flight_summary, simulate_flight
 from .report import StageReport
 
-#: The sweep of the paper's claim (Sect. 5): spin rate x initial roll angle.
-SWEEP_SPINS_REV_S = (0.1, 0.15, 0.25, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 5.0)
-SWEEP_ROLLS_DEG = tuple(float(r) for r in range(0, 360, 30))
 
 
 def load_lookup(path, *, side_force=True) -> tuple[CoefficientLookup, xr.Dataset]:
@@ -46,8 +44,11 @@ def load_lookup(path, *, side_force=True) -> tuple[CoefficientLookup, xr.Dataset
     return CoefficientLookup.from_table(table, side_force=side_force), table
 
 
-def _flight_product(kick, lookup, hashes, label):
-    result = simulate_flight(kick, lookup)
+def _flight_product(kick, lookup, hashes, label, kick_path):
+    try:
+        result = simulate_flight(kick, lookup)
+    except FlightError as exc:
+        raise ConfigError(kick_path, str(exc)) from None
     ds = flight_dataset(result, lookup)
     ds.attrs.update(provenance_attrs("trajectory", hashes, {"kick": dataclasses.asdict(kick), "variant": label}))
     return result, ds
@@ -59,15 +60,19 @@ def run_spin_sweep(
     lookup_without_side_force: CoefficientLookup,
     *,
     workers=None,
-    spins=SWEEP_SPINS_REV_S,
-    rolls=SWEEP_ROLLS_DEG,
 ):
-    """Lateral deviation, range and hang time over spin rate x roll angle (Dataset).
+    """Lateral deviation, range and hang time over spin rate x roll angle.
 
     Every kick is flown twice, with the table as measured and with C_Y set to zero; the
     difference is the seam side force's own share of the lateral deviation.
+
+    Returns
+    -------
+    (xarray.Dataset, list of str)
+        The sweep (NaN where a kick did not land) and one line per kick that failed.
     """
-    kicks, _ = spin_sweep_kicks(kick, spins, rolls)
+    spins, rolls = kick.sweep.spins_rev_s, kick.sweep.rolls_deg
+    kicks, grid = spin_sweep_kicks(kick, spins, rolls)
     shape = (len(spins), len(rolls))
 
     def fly(table_lookup, label):
@@ -76,6 +81,12 @@ def run_spin_sweep(
 
     summaries = fly(lookup, "spin sweep")
     without = fly(lookup_without_side_force, "spin sweep, C_Y = 0")
+    failures = [
+        f"spin sweep: kick at spin {spin:g} rev/s, roll {roll:g} deg ({label}): {s['error']}"
+        for label, runs in (("as measured", summaries), ("C_Y = 0", without))
+        for (spin, roll), s in zip(grid, runs)
+        if "error" in s
+    ]
 
     def field(key, runs=summaries):
         return np.array([s.get(key, np.nan) for s in runs], dtype=float).reshape(shape)
@@ -100,12 +111,16 @@ def run_spin_sweep(
         ds["lateral_deviation"].values - ds["lateral_deviation_without_side_force"].values,
         {"long_name": "share of the lateral deviation due to the seam side force", "units": "m"},
     )
+    with warnings.catch_warnings():  # a row whose kicks all failed is NaN, and reported
+        warnings.simplefilter("ignore", RuntimeWarning)
+        spread = np.nanstd(ds["lateral_deviation"].values, axis=1)
     ds["lateral_deviation_std"] = (
         "spin_rate",
-        np.nanstd(ds["lateral_deviation"].values, axis=1),
+        spread,
         {"long_name": "standard deviation over roll of the lateral deviation", "units": "m"},
     )
-    return ds
+    ds["failed_kicks"] = ((), np.int32(len(failures)), {"long_name": "kicks of the sweep that did not land (NaN in the fields)", "units": "1"})
+    return ds, failures
 
 
 def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, workers=None) -> StageReport:
@@ -116,7 +131,7 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
     lookup, table = load_lookup(tables)
     no_cy_lookup = CoefficientLookup.from_table(table, side_force=False)
     hashes = {"tables": file_sha256(tables), "kick": file_sha256(kick_path)}
-    result, ds = _flight_product(kick, lookup, hashes, "tables as measured")
+    result, ds = _flight_product(kick, lookup, hashes, "tables as measured", kick_path)
     folder = out_dir / "trajectory"
     report.products.append(write_dataset_atomic(ds, folder / f"{kick.name}.nc"))
     summary = flight_summary(result)
@@ -127,7 +142,7 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
     if plots:
         from ..qa import trajectory as figs
 
-        _, no_cy = _flight_product(kick, no_cy_lookup, hashes, "C_Y set to zero")
+        _, no_cy = _flight_product(kick, no_cy_lookup, hashes, "C_Y set to zero", kick_path)
         qa = out_dir / "qa"
         for suffix, fig in (
             ("views", figs.side_and_top_views(ds, no_cy)),
@@ -136,7 +151,9 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
         ):
             report.products.append(save_figure(fig, qa / f"trajectory_{kick.name}_{suffix}.png", provenance=prov))
     if sweep:
-        sweep_ds = run_spin_sweep(kick, lookup, no_cy_lookup, workers=workers)
+        sweep_ds, sweep_failures = run_spin_sweep(kick, lookup, no_cy_lookup, workers=workers)
+        for line in sweep_failures:
+            report.fail(f"{kick_path}: {line}")
         sweep_ds.attrs.update(
             {
                 **cf_global_attrs(
@@ -144,7 +161,7 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
                     "six-degree-of-freedom flights from the alpha-sigma table",
                     "paper Sect. 5: slowly spinning kicks fluctuate from side to side",
                 ),
-                **provenance_attrs("trajectory", hashes, {"spins_rev_s": list(SWEEP_SPINS_REV_S), "rolls_deg": list(SWEEP_ROLLS_DEG)}),
+                **provenance_attrs("trajectory", hashes, {"spins_rev_s": list(kick.sweep.spins_rev_s), "rolls_deg": list(kick.sweep.rolls_deg)}),
             }
         )
         report.products.append(write_dataset_atomic(sweep_ds, folder / "spin_sweep.nc"))
@@ -157,6 +174,12 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
 
 
 def _write_sweep_csv(sweep: xr.Dataset, path: Path) -> Path:
+    with warnings.catch_warnings():  # rows of failed kicks are NaN (and reported)
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return write_text_atomic(_sweep_csv_text(sweep), path)
+
+
+def _sweep_csv_text(sweep: xr.Dataset) -> str:
     lateral = sweep["lateral_deviation"].values
     seam = sweep["seam_lateral_deviation"].values
     lines = ["spin_rev_s,lateral_mean_m,lateral_std_over_roll_m,lateral_min_m,lateral_max_m,seam_share_rms_m,seam_share_max_abs_m,hang_time_mean_s"]
@@ -167,4 +190,4 @@ def _write_sweep_csv(sweep: xr.Dataset, path: Path) -> Path:
             f"{np.sqrt(np.nanmean(seam[k] ** 2)):.3f},{np.nanmax(np.abs(seam[k])):.3f},"
             f"{np.nanmean(sweep['hang_time'].values[k]):.3f}"
         )
-    return write_text_atomic("\n".join(lines) + "\n", path)
+    return "\n".join(lines) + "\n"

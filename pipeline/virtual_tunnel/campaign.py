@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import BALANCE_LOG_FORMAT, CALIBRATION_FORMAT, CAMPAIGN_FORMAT
-from ..io.raw_writers import write_balance_log, write_csv, write_tiff16, write_toml
+from ..io.raw_writers import write_balance_log, write_csv, write_npz, write_tiff16, write_toml
 from .balance import BalanceRig, make_rig, synthesize_record
 from .psp import PspDemoSettings, marker_positions, paint_calibration_rows, render_condition
 from .reference_model import DIAMETER_M, LENGTH_M, REFERENCE_AREA_M2, REFERENCE_LENGTH_M
@@ -188,10 +188,8 @@ def write_psp_campaign(raw_dir, settings: PspDemoSettings = PspDemoSettings(), *
         for kind in ("dark", "off", "on"):
             for j, frame in enumerate(rendered[kind]):
                 write_tiff16(folder / f"{kind}_{j:03d}.tif", frame)
-        truth = raw_dir / "virtual_tunnel_truth" / "psp" / f"{cond.id}.npz"
-        truth.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(
-            truth,
+        write_npz(
+            raw_dir / "virtual_tunnel_truth" / "psp" / f"{cond.id}.npz",
             cp_truth=rendered["cp_truth"],
             rvec_off=rendered["pose_off"][0],
             tvec_off=rendered["pose_off"][1],
@@ -214,7 +212,6 @@ def write_demo_campaign(
     ``psp=None`` leaves the PSP part out; ``balance=False`` the balance part.
     """
     raw_dir = Path(raw_dir)
-    raw_dir.mkdir(parents=True, exist_ok=True)
     write_toml(raw_dir / "campaign.toml", campaign_document(include_psp=psp is not None))
     runs = write_balance_campaign(raw_dir, settings, progress=progress) if balance else []
     if psp is not None:

@@ -39,7 +39,10 @@ def test_dcm_is_eq_2_and_matches_scipy(psi, theta, phi):
     )
     np.testing.assert_allclose(m, eq2, atol=1e-12)
     back = np.array(quaternion_to_euler(euler_to_quaternion(psi, theta, phi)[None, :])).ravel()
-    np.testing.assert_allclose(back, [psi, theta, phi], atol=1e-9)
+    # Angles are compared on the circle: a roll of +pi comes back as -pi (regression:
+    # hypothesis found phi = 3.14159265358979 failing a plain comparison).
+    wrapped = np.angle(np.exp(1j * (back - np.array([psi, theta, phi]))))
+    np.testing.assert_allclose(wrapped, 0.0, atol=1e-9)
 
 
 def test_paper_misprint_would_be_wrong():
