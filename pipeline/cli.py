@@ -71,11 +71,13 @@ def _status(outcomes) -> int:
     return EXIT_INPUT_FAILED
 
 
-def _run_one(spec, out) -> int:
+def _run_one(out, build) -> int:
+    """Run the stage that ``build()`` declares (declared under the lock: the QA stage's
+    inputs are the products in the folder)."""
     from .stages.all import execute
 
     with _writing(out):
-        outcome = execute(spec, out)
+        outcome = execute(build(), out)
     for line in outcome.failures:
         print(line, file=sys.stderr)
     if outcome.status == "failed":
@@ -88,27 +90,27 @@ def _run_one(spec, out) -> int:
 def _cmd_tables(args) -> int:
     from .stages.all import tables_spec
 
-    return _run_one(tables_spec(_campaign_folder(args.raw), args.out, plots=not args.no_plots), args.out)
+    raw = _campaign_folder(args.raw)
+    return _run_one(args.out, lambda: tables_spec(raw, args.out, plots=not args.no_plots))
 
 
 def _cmd_psp(args) -> int:
     from .stages.all import psp_spec
 
-    return _run_one(psp_spec(_campaign_folder(args.raw), args.out, plots=not args.no_plots), args.out)
+    raw = _campaign_folder(args.raw)
+    return _run_one(args.out, lambda: psp_spec(raw, args.out, plots=not args.no_plots))
 
 
 def _cmd_trajectory(args) -> int:
     from .stages.all import trajectory_spec
 
-    return _run_one(trajectory_spec(args.tables, args.kick, args.out, plots=args.plots, sweep=args.sweep, workers=args.workers), args.out)
+    return _run_one(args.out, lambda: trajectory_spec(args.tables, args.kick, args.out, plots=args.plots, sweep=args.sweep, workers=args.workers))
 
 
 def _cmd_qa(args) -> int:
     from .stages.all import qa_spec
 
-    with _writing(args.out):
-        spec = qa_spec(args.raw, args.out)
-    return _run_one(spec, args.out)
+    return _run_one(args.out, lambda: qa_spec(args.raw, args.out))
 
 
 def _cmd_all(args) -> int:

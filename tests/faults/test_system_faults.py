@@ -331,3 +331,12 @@ def test_an_unreadable_campaign_file(workspace, capfd):
     record("campaign-unreadable", "campaign.toml without read permission", "tables", outcome, ws)
     assert outcome.status == 2
     assert len(outcome.lines) == 1 and "campaign.toml" in outcome.lines[0] and "cannot be read" in outcome.lines[0]
+
+
+def test_qa_alone_on_products(workspace, tiny_products, capfd):
+    ws = workspace
+    shutil.copytree(tiny_products, ws.out)
+    outcome = run_cli(["qa", "--raw", ws.raw, "--out", ws.out], capfd)
+    record("qa-alone", "`qa` by itself on the products of an earlier `all`", "qa", outcome, ws)
+    assert outcome.status == 0 and not outcome.lines, outcome.stderr
+    assert "figures_on_page 15" in outcome.stdout
