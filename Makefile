@@ -9,7 +9,7 @@ OUT    ?= processed
 KICK   ?= kicks/paper-fig10.toml
 STAMP  := $(VENV)/.installed
 
-.PHONY: all venv demo tables psp trajectory qa test reliability benchmark clean
+.PHONY: all venv demo calibration tables psp trajectory qa test reliability benchmark clean
 
 # Every stage in order; a stage whose inputs and parameters are unchanged is skipped.
 all: demo
@@ -27,6 +27,9 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(PY) -m pipeline demo --raw $(RAW) --if-missing
 
+calibration: demo
+	$(PY) -m pipeline calibrate --raw $(RAW) --out $(OUT)
+
 tables: demo
 	$(PY) -m pipeline tables --raw $(RAW) --out $(OUT)
 
@@ -36,7 +39,7 @@ psp: demo
 trajectory: tables
 	$(PY) -m pipeline trajectory --tables $(OUT)/tables/coefficients.nc --kick $(KICK) --out $(OUT) --plots --sweep
 
-qa: tables psp trajectory
+qa: calibration tables psp trajectory
 	$(PY) -m pipeline qa --raw $(RAW) --out $(OUT)
 
 test: $(STAMP)

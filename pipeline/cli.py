@@ -87,6 +87,13 @@ def _run_one(out, build) -> int:
     return _status([outcome])
 
 
+def _cmd_calibrate(args) -> int:
+    from .stages.all import calibrate_spec
+
+    raw = _campaign_folder(args.raw)
+    return _run_one(args.out, lambda: calibrate_spec(raw, args.out, plots=not args.no_plots))
+
+
 def _cmd_tables(args) -> int:
     from .stages.all import tables_spec
 
@@ -152,6 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=_cmd_demo)
 
     for name, help_text, func in (
+        ("calibrate", "balance calibration: fit the rig's loading schedule (form \"fit\") or judge the given one on it", _cmd_calibrate),
         ("tables", "balance logs -> runs.nc and the alpha-sigma coefficient table", _cmd_tables),
         ("psp", "PSP conditions -> C_P maps (one NetCDF per condition)", _cmd_psp),
     ):
@@ -170,7 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
     qa = _with_raw_and_out(sub.add_parser("qa", help="the QA report processed/qa/index.html from the products"))
     qa.set_defaults(func=_cmd_qa)
 
-    everything = _with_raw_and_out(sub.add_parser("all", help="tables, psp, trajectory and qa; unchanged stages are skipped"))
+    everything = _with_raw_and_out(sub.add_parser("all", help="calibrate, tables, psp, trajectory and qa; unchanged stages are skipped"))
     everything.add_argument("--kick", default="kicks/paper-fig10.toml", help="kick file for the trajectory stage")
     everything.add_argument("--force", action="store_true", help="run every stage even if unchanged")
     everything.set_defaults(func=_cmd_all)

@@ -210,43 +210,74 @@ def campaign_from_mapping(doc: Mapping[str, Any], where) -> CampaignConfig:
 
 
 # --------------------------------------------------------------------------- balance
+CALIBRATION_FORMS = ("forward", "inverse", "fit")
+
+
 @dataclass(frozen=True)
 class BalanceCalibration:
-    """AIAA R-091 calibration of a six-component balance.
+    """A six-component balance calibration in one of the three forms of raw-format.md.
 
-    ``c1`` (6, 6) [mV/V per N or N m], ``c2`` (6, 21) [mV/V per product of loads],
-    ``capacity`` (6,) rated |load| [N, N m], ``model_centre_m`` (3,) balance moment centre
-    to ball centre in tunnel axes [m], ``misalignment_deg`` (roll, pitch, yaw) [deg].
+    ``form`` is ``"forward"`` (AIAA R-091: ``c1`` (6, 6) [mV/V per N or N m], ``c2``
+    (6, 21) [mV/V per product of loads], loads found by iteration), ``"inverse"`` (``k1``
+    (6, 6) [N or N m per mV/V], ``k2`` (6, 21) [per product of outputs], loads evaluated
+    directly) or ``"fit"`` (``loadings``: the rig's loading schedule beside the file, to be
+    fitted by :func:`pipeline.balance.calibration_fit.fit_forward_calibration`, which
+    returns a forward calibration). ``capacity`` (6,) rated |load| [N, N m],
+    ``model_centre_m`` (3,) balance moment centre to ball centre in tunnel axes [m],
+    ``misalignment_deg`` (roll, pitch, yaw) [deg]. ``fit`` holds the fit's summary when
+    this forward calibration was fitted.
     """
 
     channels: tuple[str, ...]
     loads: tuple[str, ...]
-    c1: np.ndarray
-    c2: np.ndarray
     capacity: np.ndarray
     max_iterations: int
     tolerance: float
     model_centre_m: np.ndarray
     misalignment_deg: tuple[float, float, float]
+    form: str = "forward"
+    c1: np.ndarray | None = None
+    c2: np.ndarray | None = None
+    k1: np.ndarray | None = None
+    k2: np.ndarray | None = None
+    loadings: str | None = None
+    fit: Mapping[str, Any] | None = None
 
     def __hash__(self):  # arrays are not hashable; identity is enough
         return id(self)
 
 
+def _invertible(matrix: np.ndarray, key: str, where) -> np.ndarray:
+    if abs(np.linalg.det(matrix)) < 1e-300 or np.linalg.cond(matrix) > 1e12:
+        raise RawDataError(where, f"{key} is singular")
+    return matrix
+
+
 def calibration_from_mapping(doc: Mapping[str, Any], where) -> BalanceCalibration:
-    """Validate a parsed ``balance/calibration.toml``."""
+    """Validate a parsed ``balance/calibration.toml`` (any of the three forms)."""
     if doc.get("format") != CALIBRATION_FORMAT:
         raise RawDataError(where, f"format is {doc.get('format')!r}, expected {CALIBRATION_FORMAT!r}")
+    form = doc.get("form", "forward")
+    if form not in CALIBRATION_FORMS:
+        raise RawDataError(where, f"form {form!r} is not one of {', '.join(CALIBRATION_FORMS)}")
     channels = tuple(_require(doc, "channels", where, list))
     loads = tuple(_require(doc, "loads", where, list))
     if len(channels) != 6 or len(loads) != 6 or not all(isinstance(v, str) for v in channels + loads):
         raise RawDataError(where, "'channels' and 'loads' must name six entries each (strings)")
     if doc.get("output_unit", "mV/V") != "mV/V":
         raise RawDataError(where, f"output_unit {doc.get('output_unit')!r} is not 'mV/V'")
-    c1 = _matrix(doc, "C1", (6, 6), where)
-    if abs(np.linalg.det(c1)) < 1e-300 or np.linalg.cond(c1) > 1e12:
-        raise RawDataError(where, "C1 is singular")
-    c2 = _matrix(doc, "C2", (6, 21), where)
+    matrices: dict[str, Any] = {}
+    if form == "forward":
+        matrices["c1"] = _invertible(_matrix(doc, "C1", (6, 6), where), "C1", where)
+        matrices["c2"] = _matrix(doc, "C2", (6, 21), where)
+    elif form == "inverse":
+        matrices["k1"] = _invertible(_matrix(doc, "K1", (6, 6), where), "K1", where)
+        matrices["k2"] = _matrix(doc, "K2", (6, 21), where) if "K2" in doc else np.zeros((6, 21))
+    else:
+        name = doc.get("loadings", "loadings.csv")
+        if not isinstance(name, str) or not name or "/" in name or "\\" in name:
+            raise RawDataError(where, "'loadings' must name a file beside calibration.toml")
+        matrices["loadings"] = name
     capacity = _vector(doc, "capacity", where, lengths=(6,))
     if np.any(capacity <= 0):
         raise RawDataError(where, "'capacity' must be six positive numbers")
@@ -264,14 +295,73 @@ def calibration_from_mapping(doc: Mapping[str, Any], where) -> BalanceCalibratio
     return BalanceCalibration(
         channels=channels,
         loads=loads,
-        c1=c1,
-        c2=c2,
         capacity=capacity,
         max_iterations=max_iterations,
         tolerance=tolerance,
         model_centre_m=centre,
         misalignment_deg=misalignment,  # type: ignore[arg-type]
+        form=form,
+        **matrices,
     )
+
+
+def calibration_document(calibration: BalanceCalibration) -> dict[str, Any]:
+    """A calibration as the mapping of ``calibration.toml`` (forward or inverse form)."""
+    roll, pitch, yaw = calibration.misalignment_deg
+    doc: dict[str, Any] = {
+        "format": CALIBRATION_FORMAT,
+        "form": calibration.form,
+        "channels": list(calibration.channels),
+        "loads": list(calibration.loads),
+        "output_unit": "mV/V",
+    }
+    if calibration.form == "forward":
+        doc.update({"C1": calibration.c1.tolist(), "C2": calibration.c2.tolist()})
+    elif calibration.form == "inverse":
+        doc.update({"K1": calibration.k1.tolist(), "K2": calibration.k2.tolist()})
+    else:
+        doc["loadings"] = calibration.loadings
+    doc.update(
+        {
+            "capacity": calibration.capacity.tolist(),
+            "max_iterations": calibration.max_iterations,
+            "tolerance": calibration.tolerance,
+            "geometry": {"model_centre_m": calibration.model_centre_m.tolist(), "misalignment_deg": {"roll": roll, "pitch": pitch, "yaw": yaw}},
+        }
+    )
+    if calibration.fit is not None:
+        doc["fit"] = dict(calibration.fit)
+    return doc
+
+
+@dataclass(frozen=True)
+class CalibrationFitParameters:
+    """Thresholds of the calibration fit's math-model selection (README: "Calibration").
+
+    Attributes
+    ----------
+    vif_limit : float
+        A second-order term whose variance inflation factor exceeds this is nearly a
+        combination of the other terms: the schedule cannot separate it, so it is dropped.
+        Ulbrich and Volden's recommended limit for balance math models is 10. [1]
+    min_regressor_fraction : float
+        A term whose regressor's RMS over the fit points is below this fraction of the
+        largest product of capacities is not exercised by the schedule (zero). [1]
+    t_limit : float
+        A second-order term whose |t| (coefficient over its standard error) is below this
+        does not contribute significantly and is dropped, least significant first. [1]
+    outlier_mvv : float
+        A load point whose output residual exceeds this is flagged as an outlier (kept in
+        the fit, reported): NASA's default of 2.5 micro-V/V. [mV/V]
+    """
+
+    vif_limit: float = 10.0
+    min_regressor_fraction: float = 1e-6
+    t_limit: float = 3.0
+    outlier_mvv: float = 2.5e-3
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"vif_limit": self.vif_limit, "min_regressor_fraction": self.min_regressor_fraction, "t_limit": self.t_limit, "outlier_mvv": self.outlier_mvv}
 
 
 @dataclass(frozen=True)

@@ -108,3 +108,39 @@ def solve_balance_loads(outputs_mvv, c1, c2, *, max_iterations=50, tolerance=1e-
         if np.all(converged):
             break
     return LoadSolution(loads=loads, iterations=iterations, converged=converged, last_change=change)
+
+
+def inverse_loads(outputs_mvv, k1, k2) -> np.ndarray:
+    """An inverse calibration evaluated: ``F = K1 r + K2 H(r)`` (no iteration).
+
+    Parameters
+    ----------
+    outputs_mvv : (..., 6) array_like
+        Bridge outputs, zero removed. [mV/V]
+    k1 : (6, 6) array_like
+        Loads per output. [N or N m per mV/V]
+    k2 : (6, 21) array_like
+        Loads per product of outputs (all zero for a linear sheet).
+
+    Returns
+    -------
+    (..., 6) ndarray [N, N m]
+    """
+    r = np.asarray(outputs_mvv, dtype=float)
+    return r @ np.asarray(k1, dtype=float).T + load_products(r) @ np.asarray(k2, dtype=float).T
+
+
+def loads_from_outputs(outputs_mvv, calibration) -> LoadSolution:
+    """Loads in balance axes from outputs, by the calibration's own form.
+
+    Forward: the AIAA iteration (:func:`solve_balance_loads`); inverse: one evaluation
+    (:func:`inverse_loads`, reported as converged after 1 iteration).
+    """
+    if calibration.form == "inverse":
+        loads = inverse_loads(outputs_mvv, calibration.k1, calibration.k2)
+        return LoadSolution(loads=loads, iterations=1, converged=np.isfinite(loads).all(axis=-1), last_change=0.0)
+    if calibration.form != "forward":
+        raise ValueError(f"a {calibration.form!r} calibration must be fitted before it gives loads")
+    return solve_balance_loads(
+        outputs_mvv, calibration.c1, calibration.c2, max_iterations=calibration.max_iterations, tolerance=calibration.tolerance
+    )

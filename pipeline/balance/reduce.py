@@ -10,7 +10,7 @@ import numpy as np
 from ..config import BalanceCalibration, ReductionParameters
 from .axes import balance_to_tunnel, misalignment_rotation, moments_to_ball_centre, tunnel_to_wind_loads
 from .bridge import counts_to_mvv, replace_spikes
-from .loads import solve_balance_loads
+from .loads import loads_from_outputs
 from .statistics import batch_means_standard_error, ratio_mean_and_standard_error
 
 #: Flag bits of a reduced run (CF ``flag_masks``).
@@ -69,13 +69,7 @@ def record_loads(outputs_mvv, zero_mvv, calibration: BalanceCalibration) -> Reco
         Electrical zero at the record's time. [mV/V]
     calibration : BalanceCalibration
     """
-    solution = solve_balance_loads(
-        np.asarray(outputs_mvv) - zero_mvv,
-        calibration.c1,
-        calibration.c2,
-        max_iterations=calibration.max_iterations,
-        tolerance=calibration.tolerance,
-    )
+    solution = loads_from_outputs(np.asarray(outputs_mvv) - zero_mvv, calibration)
     over = np.any(np.abs(solution.loads) > calibration.capacity)
     rotation = misalignment_rotation(*np.radians(calibration.misalignment_deg))
     tunnel = moments_to_ball_centre(balance_to_tunnel(solution.loads, rotation), calibration.model_centre_m)

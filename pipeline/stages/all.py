@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from ..config import PspParameters, ReductionParameters
+from ..config import CalibrationFitParameters, PspParameters, ReductionParameters
 from ..errors import OutputBusyError, PipelineError, ProductWriteError
 from ..io import find_balance_logs
 from .report import StageReport
@@ -59,11 +59,32 @@ def tables_spec(raw_dir, out_dir, *, plots=True, workers=None, parameters=Reduct
     from .tables import run_tables
 
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
-    inputs = _existing([raw_dir / "campaign.toml", raw_dir / "balance" / "calibration.toml", *find_balance_logs(raw_dir)])
+    inputs = _existing([raw_dir / "campaign.toml", *_files(raw_dir / "balance", "*.toml"), *_files(raw_dir / "balance", "*.csv"), *find_balance_logs(raw_dir)])
     return StageSpec(
         "tables", inputs, {"reduction": parameters.as_dict(), "plots": plots},
         lambda: run_tables(raw_dir, out_dir, parameters=parameters, plots=plots, workers=workers),
     )
+
+
+def calibrate_spec(raw_dir, out_dir, *, plots=True, parameters=CalibrationFitParameters()) -> StageSpec:
+    """The calibration stage: the calibration file and the loading schedule."""
+    from .calibrate import run_calibrate
+
+    raw_dir, out_dir = Path(raw_dir), Path(out_dir)
+    inputs = _existing([*_files(raw_dir / "balance", "*.toml"), *_files(raw_dir / "balance", "*.csv")])
+    return StageSpec("calibrate", inputs, {"fit": parameters.as_dict(), "plots": plots}, lambda: run_calibrate(raw_dir, out_dir, parameters=parameters, plots=plots))
+
+
+def has_calibration_work(raw_dir) -> bool:
+    """Whether the campaign's calibration is to be fitted or has a schedule to be judged on."""
+    from ..balance.campaign import loadings_path
+    from ..io import read_calibration
+
+    try:
+        calibration = read_calibration(raw_dir)
+    except PipelineError:  # the tables stage will say what is wrong with it
+        return False
+    return calibration.form == "fit" or loadings_path(raw_dir, calibration).is_file()
 
 
 def psp_spec(raw_dir, out_dir, *, plots=True, parameters=PspParameters()) -> StageSpec:
@@ -119,6 +140,10 @@ def run_all(raw_dir, out_dir, *, kick_path, force=False) -> list[StageOutcome]:
     """tables, psp, trajectory (with figures and the spin sweep), qa."""
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
     outcomes = []
+    if has_calibration_work(raw_dir):
+        outcomes.append(execute(calibrate_spec(raw_dir, out_dir), out_dir, force=force))
+    else:
+        outcomes.append(StageOutcome("calibrate", "not applicable", note="a given calibration and no loading schedule to judge it on"))
     if find_balance_logs(raw_dir):
         outcomes.append(execute(tables_spec(raw_dir, out_dir), out_dir, force=force))
     else:
@@ -128,9 +153,10 @@ def run_all(raw_dir, out_dir, *, kick_path, force=False) -> list[StageOutcome]:
     else:
         outcomes.append(StageOutcome("psp", "not applicable", note="no PSP data in the campaign"))
     table = out_dir / "tables" / "coefficients.nc"
-    if outcomes[0].status in ("ran", "skipped (unchanged)") and table.exists():
+    tables = outcomes[1]
+    if tables.status in ("ran", "skipped (unchanged)") and table.exists():
         outcomes.append(execute(trajectory_spec(table, kick_path, out_dir), out_dir, force=force))
-    elif outcomes[0].status == "failed":
+    elif tables.status == "failed":
         outcomes.append(StageOutcome("trajectory", "not applicable", note="the tables stage failed"))
     else:
         outcomes.append(StageOutcome("trajectory", "not applicable", note="no coefficient table"))
@@ -145,6 +171,9 @@ def summary_lines(outcomes, raw_dir, out_dir) -> list[str]:
         f = o.figures
         if o.status == "failed":
             detail = "could not run (see stderr)"
+        elif o.label == "calibrate" and f:
+            detail = (f"{f.get('form')} form on {f.get('load_points')} load points ({f.get('check_points')} check); 2 sigma <= {f.get('two_sigma_fit_pct_max')} % of capacity (fit), "
+                      f"<= {f.get('two_sigma_check_pct_max')} % (check); {f.get('outliers')} outliers")
         elif o.label == "tables" and f:
             shape = " x ".join(str(n) for n in f.get("table_shape", ()))
             detail = f"{f.get('runs_reduced', '?')} wind-on runs reduced, {f.get('runs_rejected', '?')} rejected; table {shape} (alpha x sigma) with {f.get('table_nan_points')} NaN points"

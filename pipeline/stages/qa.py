@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import html
 import json
 from pathlib import Path
 
@@ -65,13 +66,46 @@ def _current(out_dir: Path, stage: str, pattern: str) -> list[Path]:
 def _latest_run_table(out_dir):
     """Stage statuses and every input that failed, as the latest runs recorded them."""
     rows, failures = [], []
-    order = {"tables": 0, "psp": 1, "trajectory": 2}
+    order = {"calibrate": -1, "tables": 0, "psp": 1, "trajectory": 2}
     for name, entry in sorted(read_state(out_dir).items(), key=lambda item: (order.get(item[0].split(":")[0], 3), item[0])):
         if name == "qa":
             continue
         rows.append([name, entry.get("status", "?"), len(entry.get("products", {})), len(entry.get("failures", []))])
         failures.extend(f"{name}: {line}" for line in entry.get("failures", []))
     return rows, failures
+
+
+def _calibration_section(out_dir: Path, qa_dir: Path) -> Section | None:
+    """The balance calibration: residuals, terms kept and dropped, check loads (None when
+    the campaign's calibration was neither fitted nor judged)."""
+    from ..qa.calibration import BAND_PCT, terms_table
+
+    fit_path = out_dir / "calibration" / "calibration_fit.nc"
+    recorded = stage_products(out_dir, "calibrate")
+    if not fit_path.exists() or (recorded is not None and fit_path not in recorded):
+        return None
+    ds = read_dataset(fit_path)
+    form = ds.attrs.get("calibration_form", "?")
+    section = Section("Balance calibration")
+    verb = "fitted to" if form == "fit" else "judged on"
+    section.intro = html.escape(
+        f"The {form}-form calibration {verb} the rig's loading schedule: {ds.sizes['point']} load points, "
+        f"{int(ds['check'].sum())} of them check loads kept out of the fit, {int(ds['outlier'].sum())} flagged as outliers."
+    )
+    names = list(ds["component_name"].values)
+    section.tables.append(
+        ("Load residuals, 2 sigma (twice the RMS) in % of capacity", ["points", *names],
+         [["fit", *(_fmt(v) for v in ds["two_sigma_fit"].values)], ["check", *(_fmt(v) for v in ds["two_sigma_check"].values)]])
+    )
+    terms = terms_table(ds)
+    if terms is not None:
+        section.tables.append(("Math model: second-order terms per bridge (the six linear terms are always kept)", *terms))
+    for stem, title, caption in (
+        ("calibration_residuals", "Load residuals against load point", f"Recovered minus applied load in % of capacity, coloured by rig series, check loads as open diamonds, the grey band +-{BAND_PCT:g} %. Good: points scattered evenly about 0 inside the band, no series offset or trend with load, check loads like the fit points."),
+        ("calibration_applied_recovered", "Recovered against applied loads", "The loads the calibration recovers from the outputs, by the tables' own inversion, against the loads the rig applied. Good: every point on the line of equality over the full range, up and down."),
+    ):
+        _figure(qa_dir, stem, title, caption, section, "run make calibration")
+    return section
 
 
 def run_qa(raw_dir, out_dir) -> StageReport:
@@ -96,6 +130,7 @@ def run_qa(raw_dir, out_dir) -> StageReport:
         overview.tables.append(("Latest run of each stage", ["stage", "status", "products", "inputs that failed"], rows))
     if failures:
         overview.missing.extend(f"Failed in the latest run, {line}" for line in failures)
+    calibration = _calibration_section(out_dir, qa_dir)
     balance = Section("Balance health")
     coefficients = Section("Aerodynamic coefficients")
     psp = Section("Pressure-sensitive paint")
@@ -168,10 +203,11 @@ def run_qa(raw_dir, out_dir) -> StageReport:
     page = render_report(
         f"QA report: campaign '{name}'",
         f"raw data {raw_dir} -> products {out_dir}; read this page before trusting the campaign",
-        [overview, balance, coefficients, psp, flight],
+        [overview, *([calibration] if calibration else []), balance, coefficients, psp, flight],
     )
     report.products.append(write_text_atomic(page, qa_dir / "index.html"))
-    report.figures["figures_on_page"] = sum(len(s.figures) for s in (balance, coefficients, psp, flight))
-    report.figures["missing_on_page"] = sum(len(s.missing) for s in (balance, coefficients, psp, flight))
+    sections = [s for s in (calibration, balance, coefficients, psp, flight) if s is not None]
+    report.figures["figures_on_page"] = sum(len(s.figures) for s in sections)
+    report.figures["missing_on_page"] = sum(len(s.missing) for s in sections)
     report.figures["problems_on_page"] = len(failures)
     return report

@@ -3,24 +3,20 @@
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing as mp
-import os
 from typing import Iterable, Sequence
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from ..config import KickConfig
+from ..parallel import parallel_map
 from .aerodynamics import CoefficientLookup
 from .flight import FlightError, flight_summary, simulate_flight
 
 _WORKER_LOOKUP: CoefficientLookup | None = None
 
 
-def _init_worker(lookup, single_threaded_blas=True):
+def _init_worker(lookup):
     global _WORKER_LOOKUP
-    if single_threaded_blas:  # in a worker process only: the processes already fill the cores
-        threadpool_limits(1)
     _WORKER_LOOKUP = lookup
 
 
@@ -36,18 +32,7 @@ def simulate_batch(kicks: Sequence[KickConfig], lookup: CoefficientLookup, *, wo
 
     A kick that fails gives ``{"name", "error"}`` instead of a summary.
     """
-    workers = workers or os.cpu_count() or 1
-    if workers == 1 or len(kicks) < 4:
-        _init_worker(lookup, single_threaded_blas=False)
-        iterator = kicks if progress is None else progress(kicks)
-        return [_one(k) for k in iterator]
-    context = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-    chunk = max(1, len(kicks) // (workers * 8))
-    with context.Pool(workers, initializer=_init_worker, initargs=(lookup,)) as pool:
-        results = pool.imap(_one, kicks, chunksize=chunk)
-        if progress is not None:
-            results = progress(results, total=len(kicks))
-        return list(results)
+    return parallel_map(_one, kicks, workers=workers, initializer=_init_worker, initargs=(lookup,), min_jobs=4, progress=progress)
 
 
 def with_initial(kick: KickConfig, name: str | None = None, **initial) -> KickConfig:

@@ -237,3 +237,58 @@ def synthesize_record(
     counts = to_balance_counts(rig, loads, time_s, rng, fs)
     q_pa = q_true + rng.normal(0.0, 0.15, n)
     return counts, q_pa
+
+
+#: The pair of load components the demo's calibration rig never applies together (Fx, Mz).
+NEVER_COMBINED = (0, 5)
+
+
+def loading_schedule(rig: BalanceRig, rng: np.random.Generator, *, noise_mvv: float = 0.4e-3, never_combined=NEVER_COMBINED):
+    """A realistic calibration-rig record of ``rig``: rows of ``loadings.csv``.
+
+    Single-component series up and down to +-capacity, pair combinations at +-60 % of
+    capacity for every pair but ``never_combined``, and a series of check loads (two or
+    three components at once, never the uncombined pair). Each series starts and ends at
+    zero load and has its own zero offset (the rig is re-zeroed at every set-up); outputs
+    carry ``noise_mvv`` of noise [mV/V]: 0.4 micro-V/V is 0.027 % of the 1.5 mV/V
+    full-scale output, so a good fit recovers check loads within 0.1 % of capacity (2 sigma).
+
+    Returns
+    -------
+    list of tuple
+        ``(series, point, check, Fx..Mz, B1..B6)``.
+    """
+    cap = rig.capacity
+    series = []
+    levels = [0.0, 0.25, 0.5, 0.75, 1.0, 0.75, 0.5, 0.25, 0.0, -0.25, -0.5, -0.75, -1.0, -0.75, -0.5, -0.25, 0.0]
+    for i in range(6):
+        points = np.zeros((len(levels), 6))
+        points[:, i] = np.array(levels) * cap[i]
+        series.append((points, False))
+    for i in range(6):
+        for j in range(i + 1, 6):
+            if (i, j) == tuple(never_combined):
+                continue
+            combos = [(0, 0), (0.6, 0.6), (0.6, -0.6), (-0.6, 0.6), (-0.6, -0.6), (0, 0)]
+            points = np.zeros((len(combos), 6))
+            for k, (a, b) in enumerate(combos):
+                points[k, i], points[k, j] = a * cap[i], b * cap[j]
+            series.append((points, False))
+    checks = [np.zeros(6)]
+    while len(checks) < 20:
+        if len(checks) % 5 == 0:
+            checks.append(np.zeros(6))  # a zero after every four check loads: the series is long
+        chosen = rng.choice(6, size=int(rng.integers(2, 4)), replace=False)
+        if set(never_combined) <= set(chosen.tolist()):
+            continue
+        point = np.zeros(6)
+        point[chosen] = rng.uniform(-0.7, 0.7, chosen.size) * cap[chosen]
+        checks.append(point)
+    checks.append(np.zeros(6))
+    series.append((np.array(checks), True))
+    rows = []
+    for number, (points, check) in enumerate(series, start=1):
+        outputs = forward_calibration(points, rig.c1, rig.c2) + rng.normal(0.0, 0.02, 6) + rng.normal(0.0, noise_mvv, points.shape)
+        for k in range(len(points)):
+            rows.append((str(number), k, "true" if check else "false", *points[k], *outputs[k]))
+    return rows

@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
 import numpy as np
 
-from ..config import BALANCE_LOG_FORMAT, CALIBRATION_FORMAT, CAMPAIGN_FORMAT
+from ..config import BALANCE_LOG_FORMAT, CAMPAIGN_FORMAT, BalanceCalibration, calibration_document
+from ..io.loadings import LOAD_COLUMNS as LOADING_LOAD_COLUMNS
 from ..io.raw_writers import write_balance_log, write_csv, write_npz, write_tiff16, write_toml
-from .balance import BalanceRig, make_rig, synthesize_record
+from .balance import BalanceRig, loading_schedule, make_rig, synthesize_record
+
+CHANNELS = ("B1", "B2", "B3", "B4", "B5", "B6")
+LOAD_NAMES = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 from .psp import PspDemoSettings, marker_positions, paint_calibration_rows, render_condition
 from .reference_model import DIAMETER_M, LENGTH_M, REFERENCE_AREA_M2, REFERENCE_LENGTH_M
 
@@ -37,6 +41,7 @@ class BalanceDemoSettings:
     p_atm_pa: float = 101_000.0
     t_air_k: float = 293.0
     seed: int = 20261214
+    calibration_form: str = "fit"  # the lab has its rig's loading schedule ("forward": C1, C2)
 
 
 def _iso(stamp: datetime) -> str:
@@ -71,23 +76,20 @@ def campaign_document(name="demo", include_psp: bool = False) -> dict:
     return doc
 
 
-def calibration_document(rig: BalanceRig) -> dict:
-    roll, pitch, yaw = rig.misalignment_deg
-    return {
-        "format": CALIBRATION_FORMAT,
-        "channels": ["B1", "B2", "B3", "B4", "B5", "B6"],
-        "loads": ["Fx", "Fy", "Fz", "Mx", "My", "Mz"],
-        "output_unit": "mV/V",
-        "C1": rig.c1.tolist(),
-        "C2": rig.c2.tolist(),
-        "capacity": rig.capacity.tolist(),
-        "max_iterations": 50,
-        "tolerance": 1e-9,
-        "geometry": {
-            "model_centre_m": rig.model_centre_m.tolist(),
-            "misalignment_deg": {"roll": roll, "pitch": pitch, "yaw": yaw},
-        },
-    }
+def rig_calibration(rig: BalanceRig) -> BalanceCalibration:
+    """The true forward calibration of the virtual balance."""
+    return BalanceCalibration(
+        channels=CHANNELS,
+        loads=LOAD_NAMES,
+        capacity=rig.capacity,
+        max_iterations=50,
+        tolerance=1e-9,
+        model_centre_m=rig.model_centre_m,
+        misalignment_deg=tuple(rig.misalignment_deg),
+        form="forward",
+        c1=rig.c1,
+        c2=rig.c2,
+    )
 
 
 def _attrs(run_id, kind, start, settings, rig, alpha=math.nan, sigma=math.nan, wind_off=None, rng=None):
@@ -123,7 +125,17 @@ def write_balance_campaign(raw_dir, settings: BalanceDemoSettings = BalanceDemoS
     """
     raw_dir = Path(raw_dir)
     rig = make_rig(np.random.default_rng([settings.seed, 0]))
-    write_toml(raw_dir / "balance" / "calibration.toml", calibration_document(rig), inline=("misalignment_deg",))
+    truth = rig_calibration(rig)
+    # The truth beside the campaign (never read by the pipeline), and what the lab has.
+    write_toml(raw_dir / "virtual_tunnel_truth" / "balance_calibration.toml", calibration_document(truth), inline=("misalignment_deg",))
+    if settings.calibration_form == "fit":
+        rows = loading_schedule(rig, np.random.default_rng([settings.seed, 4]))
+        header = ["series", "point", "check", *LOADING_LOAD_COLUMNS, *(f"{c}_mv_v" for c in CHANNELS)]
+        write_csv(raw_dir / "balance" / "loadings.csv", header, [(a, str(b), c, *rest) for a, b, c, *rest in rows])
+        given = replace(truth, form="fit", c1=None, c2=None, loadings="loadings.csv")
+    else:
+        given = truth
+    write_toml(raw_dir / "balance" / "calibration.toml", calibration_document(given), inline=("misalignment_deg",))
     runs_dir = raw_dir / "balance" / "runs"
     fs = settings.sample_rate_hz
     rho = settings.p_atm_pa / (287.05 * settings.t_air_k)

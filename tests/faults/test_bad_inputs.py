@@ -66,6 +66,27 @@ def _calibration(ws: Workspace) -> Path:
     return ws.raw / "balance" / "calibration.toml"
 
 
+def _forward(ws: Workspace) -> None:
+    """Give the campaign the virtual balance's true forward calibration (C1, C2)."""
+    shutil.copy(ws.raw / "virtual_tunnel_truth" / "balance_calibration.toml", _calibration(ws))
+    (ws.raw / "balance" / "loadings.csv").unlink()
+
+
+def _loadings(ws: Workspace) -> Path:
+    return ws.raw / "balance" / "loadings.csv"
+
+
+def _drop_series_zeros(ws: Workspace) -> None:
+    lines = _loadings(ws).read_text().splitlines()
+    keep = [lines[0]] + [line for line in lines[1:] if not (line.startswith("3,") and ",0.0,0.0,0.0,0.0,0.0,0.0," in line)]
+    _loadings(ws).write_text("\n".join(keep) + "\n")
+
+
+def _few_loadings(ws: Workspace) -> None:
+    lines = _loadings(ws).read_text().splitlines()
+    _loadings(ws).write_text("\n".join(lines[:5]) + "\n")
+
+
 def _meta(ws: Workspace, name="a90_s60") -> Path:
     return ws.condition(name) / "meta.toml"
 
@@ -240,9 +261,20 @@ CASES = [
     Case("calibration-centre-text", "model_centre_m = \"middle\"", "tables", lambda ws: _sub(_calibration(ws), r"model_centre_m = \[[^\]]*\]", "model_centre_m = \"middle\""), 2, ("calibration.toml",), "model_centre_m", check=_nothing_written),
     Case("calibration-centre-two", "model_centre_m of two numbers", "tables", lambda ws: _sub(_calibration(ws), r"model_centre_m = \[[^\]]*\]", "model_centre_m = [0.0, 0.1]"), 2, ("calibration.toml",), "model_centre_m", check=_nothing_written),
     Case("calibration-misalignment-text", "misalignment roll = \"a bit\"", "tables", lambda ws: _sub(_calibration(ws), r"roll = [-0-9.e]+", "roll = \"a bit\""), 2, ("calibration.toml",), "misalignment", check=_nothing_written),
-    Case("calibration-c1-shape", "C1 with a row missing", "tables", lambda ws: _sub(_calibration(ws), r"^C1 = \[\[[^\]]*\], ", "C1 = [", flags=re.M), 2, ("calibration.toml",), "C1", check=_nothing_written),
-    Case("calibration-c1-singular", "C1 all zeros", "tables", lambda ws: _sub(_calibration(ws), r"^C1 = .*$", "C1 = [" + ", ".join(["[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]"] * 6) + "]", flags=re.M), 2, ("calibration.toml",), "singular", check=_nothing_written),
-    Case("calibration-c2-text", "C2 holding a string", "tables", lambda ws: _sub(_calibration(ws), r"^C2 = \[\[[-0-9.e]+", "C2 = [[\"x\"", flags=re.M), 2, ("calibration.toml",), "C2", check=_nothing_written),
+    Case("calibration-c1-shape", "C1 with a row missing", "tables", lambda ws: _forward(ws) or _sub(_calibration(ws), r"^C1 = \[\[[^\]]*\], ", "C1 = [", flags=re.M), 2, ("calibration.toml",), "C1", check=_nothing_written),
+    Case("calibration-c1-singular", "C1 all zeros", "tables", lambda ws: _forward(ws) or _sub(_calibration(ws), r"^C1 = .*$", "C1 = [" + ", ".join(["[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]"] * 6) + "]", flags=re.M), 2, ("calibration.toml",), "singular", check=_nothing_written),
+    Case("calibration-c2-text", "C2 holding a string", "tables", lambda ws: _forward(ws) or _sub(_calibration(ws), r"^C2 = \[\[[-0-9.e]+", "C2 = [[\"x\"", flags=re.M), 2, ("calibration.toml",), "C2", check=_nothing_written),
+    # ---- the calibration rig's schedule (calibrate)
+    Case("loadings-missing", "form \"fit\" without loadings.csv", "calibrate", lambda ws: _loadings(ws).unlink(), 2, ("loadings.csv",), "missing", check=_nothing_written),
+    Case("loadings-is-folder", "loadings.csv is a folder", "calibrate", lambda ws: _make_folder(_loadings(ws)), 2, ("loadings.csv",), "folder", check=_nothing_written),
+    Case("loadings-cell-text", "a non-numeric output cell", "calibrate", lambda ws: _sub(_loadings(ws), r"^(1,3,false,[^\n]*,)[-0-9.e]+$", r"\g<1>n/a", flags=re.M), 2, ("loadings.csv", "row 5", "B6_mv_v"), "not a number", check=_nothing_written),
+    Case("loadings-column-missing", "no B3_mv_v column", "calibrate", lambda ws: _sub(_loadings(ws), r"B3_mv_v", "B3_volts"), 2, ("loadings.csv",), "B3_mv_v", check=_nothing_written),
+    Case("loadings-no-zero", "a series without a zero-load point", "calibrate", _drop_series_zeros, 2, ("loadings.csv",), "series 3 has no zero-load point", check=_nothing_written),
+    Case("loadings-too-few", "four load points", "calibrate", _few_loadings, 2, ("loadings.csv",), "never loads|cannot determine", check=_nothing_written),
+    Case("loadings-under-tables", "a non-numeric cell, seen by the tables stage (form \"fit\")", "tables", lambda ws: _sub(_loadings(ws), r"^(1,3,false,[^\n]*,)[-0-9.e]+$", r"\g<1>n/a", flags=re.M), 2, ("loadings.csv", "row 5"), "not a number", check=_nothing_written),
+    Case("calibration-form", "form = \"matrix\" (none of the three)", "calibrate", lambda ws: _edit(_calibration(ws), 'form = "fit"', 'form = "matrix"'), 2, ("calibration.toml",), "form 'matrix' is not one of", check=_nothing_written),
+    Case("calibration-k1-shape", "an inverse calibration whose K1 is 5 x 6", "tables", lambda ws: _sub(_calibration(ws), r'^form = "fit"$', 'form = "inverse"\nK1 = [' + ", ".join(["[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]"] * 5) + "]", flags=re.M), 2, ("calibration.toml",), "K1", check=_nothing_written),
+    Case("calibrate-nothing-to-judge", "calibrate on a forward calibration with no loading schedule", "calibrate", _forward, 2, ("loadings.csv",), "nothing to judge", check=_nothing_written),
     # ---- PSP (psp)
     Case("tiff-truncated", "one wind-on frame cut short", "psp", lambda ws: _truncate(ws.condition() / "on_001.tif", 0.3), 1, ("a90_s60", "on_001.tif"), "TIFF", check=_one_condition_left, needs_products=True),
     Case("tiff-garbage", "one wind-off frame of random bytes", "psp", lambda ws: _garbage(ws.condition() / "off_000.tif"), 1, ("a90_s60", "off_000.tif"), "TIFF", check=_one_condition_left, needs_products=True),
@@ -307,7 +339,7 @@ def _sub(path: Path, pattern: str, new: str, flags=0) -> None:
 def _argv(case: Case, ws: Workspace):
     if case.command == "trajectory":
         return ["trajectory", "--tables", ws.extra["table"], "--kick", ws.kick, "--out", ws.out, "--sweep"]
-    return [case.command, "--raw", ws.raw, "--out", ws.out, *(["--no-plots"] if case.command == "tables" else [])]
+    return [case.command, "--raw", ws.raw, "--out", ws.out, *(["--no-plots"] if case.command in ("tables", "calibrate") else [])]
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])

@@ -110,10 +110,11 @@ def test_all_without_the_campaign_folder(workspace, capfd):
 def test_all_with_nothing_producible_exits_2(workspace, capfd):
     ws = workspace
     (ws.raw / "campaign.toml").write_text("format = 'something else'\n")
+    (ws.raw / "balance" / "calibration.toml").write_text("format = 'something else'\n")
     outcome = run_cli(["all", "--raw", ws.raw, "--out", ws.out, "--kick", ws.kick], capfd)
-    record("all-nothing-written", "`all` on a campaign whose campaign.toml is of another format", "all", outcome, ws)
+    record("all-nothing-written", "`all` on a campaign whose campaign.toml and calibration.toml are of another format", "all", outcome, ws)
     assert outcome.status == 2
-    assert outcome.lines and all("campaign.toml" in line for line in outcome.lines), outcome.lines
+    assert outcome.lines and all(".toml" in line for line in outcome.lines), outcome.lines
     assert not (ws.out / "tables" / "coefficients.nc").exists()
     assert "Traceback" not in outcome.stderr
 
@@ -339,4 +340,4 @@ def test_qa_alone_on_products(workspace, tiny_products, capfd):
     outcome = run_cli(["qa", "--raw", ws.raw, "--out", ws.out], capfd)
     record("qa-alone", "`qa` by itself on the products of an earlier `all`", "qa", outcome, ws)
     assert outcome.status == 0 and not outcome.lines, outcome.stderr
-    assert "figures_on_page 15" in outcome.stdout
+    assert "figures_on_page 17" in outcome.stdout
