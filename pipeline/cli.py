@@ -15,7 +15,7 @@ from pathlib import Path
 from contextlib import contextmanager
 
 from . import __version__
-from .errors import PipelineError, RawDataError
+from .errors import ConfigError, PipelineError, RawDataError
 from .io.atomic import remove_stale_temporaries
 from .io.lock import output_lock
 
@@ -134,6 +134,44 @@ def _cmd_all(args) -> int:
     return _status(outcomes)
 
 
+def _cmd_import(args) -> int:
+    from tqdm import tqdm
+
+    from .config import import_map_from_mapping
+    from .io.campaign import read_toml
+    from .io.importers import import_files
+
+    try:
+        doc = read_toml(args.map)
+    except RawDataError as exc:
+        raise ConfigError(exc.path, exc.reason) from None
+    mapping = import_map_from_mapping(doc, args.map)
+    into = Path(args.into)
+    progress = lambda files: tqdm(files, disable=None, file=sys.stderr, leave=False, desc="import", unit="file")  # noqa: E731
+    summary = import_files(args.sources, mapping, into, progress=progress)
+    for line in summary.refused:
+        print(line, file=sys.stderr)
+    print(f"import: {summary.read} files read, {len(summary.written)} runs written to {into / 'balance' / 'runs'}, {len(summary.refused)} refused")
+    if summary.read == 0:
+        print(f"{', '.join(args.sources)}: no {mapping.source} files found", file=sys.stderr)
+        return EXIT_FATAL
+    if not summary.refused:
+        return EXIT_OK
+    return EXIT_INPUT_FAILED if summary.written else EXIT_FATAL
+
+
+def _cmd_check(args) -> int:
+    from .check import check_campaign
+
+    raw = _campaign_folder(args.raw)
+    result = check_campaign(raw)
+    for line in result.problems:
+        print(line, file=sys.stderr)
+    for line in result.summary:
+        print(line)
+    return EXIT_INPUT_FAILED if result.problems else EXIT_OK
+
+
 def _cmd_info(args) -> int:
     from .io.provenance_info import read_provenance
 
@@ -182,6 +220,16 @@ def build_parser() -> argparse.ArgumentParser:
     everything.add_argument("--kick", default="kicks/paper-fig10.toml", help="kick file for the trajectory stage")
     everything.add_argument("--force", action="store_true", help="run every stage even if unchanged")
     everything.set_defaults(func=_cmd_all)
+
+    importer = sub.add_parser("import", help="convert a lab's TDMS, LVM or delimited-text logs into the campaign layout")
+    importer.add_argument("--map", required=True, help="the import map (TOML, import.md)")
+    importer.add_argument("--into", required=True, help="campaign folder: runs go to INTO/balance/runs/<run_id>.h5")
+    importer.add_argument("sources", nargs="+", metavar="FILE_OR_DIR", help="source files, or folders searched for them")
+    importer.set_defaults(func=_cmd_import)
+
+    check = sub.add_parser("check", help="every problem of a campaign folder, one line each; reduces nothing")
+    check.add_argument("--raw", default="raw", help="campaign folder (default raw)")
+    check.set_defaults(func=_cmd_check)
 
     info = sub.add_parser("info", help="print the provenance of a product (NetCDF, JSON or PNG)")
     info.add_argument("file")

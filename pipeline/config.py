@@ -602,3 +602,95 @@ class PspParameters:
             "dark_fraction": self.dark_fraction,
             "calibration_degree": self.calibration_degree,
         }
+
+
+# --------------------------------------------------------------------------- import maps
+IMPORT_MAP_FORMAT = "rugby-import-map/1"
+IMPORT_SOURCES = ("tdms", "lvm", "csv")
+BRIDGE_UNITS = ("V", "mV/V", "counts")
+#: Run attributes of raw-format.md the map may say where to find, and whether numeric.
+RUN_ATTRIBUTES = {
+    "run_id": False, "kind": False, "alpha_deg": True, "sigma_deg": True, "start_utc": False,
+    "wind_off_run": False, "p_atm_pa": True, "t_air_k": True, "speed_nominal_mps": True, "sample_rate_hz": True,
+}
+
+
+@dataclass(frozen=True)
+class ImportMap:
+    """How a lab's acquisition files map onto the canonical log (import.md).
+
+    ``run`` maps each run attribute to a literal (number or string), ``"property:NAME"``,
+    ``"filename:REGEX"`` or, for ``sample_rate_hz`` only, ``"channel"``.
+    """
+
+    source: str
+    channels: tuple[str, ...]
+    unit: str
+    gain: np.ndarray | None
+    excitation_v: float | None
+    clip_v: float | None
+    adc_bits: int | None
+    adc_range_v: float | None
+    q_channel: str | None
+    q_constant_pa: float | None
+    run: Mapping[str, Any]
+
+
+def import_map_from_mapping(doc: Mapping[str, Any], where) -> ImportMap:
+    """Validate a parsed import map."""
+    if doc.get("format") != IMPORT_MAP_FORMAT:
+        raise ConfigError(where, f"format is {doc.get('format')!r}, expected {IMPORT_MAP_FORMAT!r}")
+    source = doc.get("source")
+    if source not in IMPORT_SOURCES:
+        raise ConfigError(where, f"source {source!r} is not one of {', '.join(IMPORT_SOURCES)}")
+    try:
+        bridges = _table(doc, "bridges", where, required=True)
+        channels = tuple(_require(bridges, "channels", where, list))
+        if len(channels) != 6 or not all(isinstance(c, str) and c for c in channels):
+            raise ConfigError(where, "'bridges.channels' must name six channels")
+        unit = bridges.get("unit", "V")
+        if unit not in BRIDGE_UNITS:
+            raise ConfigError(where, f"'bridges.unit' {unit!r} is not one of {', '.join(BRIDGE_UNITS)}")
+        gain = None
+        if "gain" in bridges:
+            raw = bridges["gain"]
+            gain = _vector(bridges, "gain", where, lengths=(6,), label="bridges.gain") if isinstance(raw, list) else np.full(6, _number(bridges, "gain", where, label="bridges.gain"))
+            if np.any(gain <= 0):
+                raise ConfigError(where, "'bridges.gain' must be positive")
+        excitation = _number(bridges, "excitation_v", where, default=None, low=1e-3, high=100.0, label="bridges.excitation_v")
+        clip = _number(bridges, "clip_v", where, default=None, low=1e-6, high=1e3, label="bridges.clip_v")
+        bits = _number(bridges, "adc_bits", where, default=None, low=2, high=32, integer=True, label="bridges.adc_bits")
+        adc_range = _number(bridges, "adc_range_v", where, default=None, low=1e-6, high=1e3, label="bridges.adc_range_v")
+        if unit == "V" and (gain is None or excitation is None):
+            raise ConfigError(where, "unit \"V\" needs bridges.gain and bridges.excitation_v")
+        if unit == "counts" and None in (gain, excitation, bits, adc_range):
+            raise ConfigError(where, "unit \"counts\" needs bridges.gain, excitation_v, adc_bits and adc_range_v")
+        if clip is not None and (gain is None or excitation is None):
+            raise ConfigError(where, "bridges.clip_v needs bridges.gain and bridges.excitation_v (to turn volts into mV/V)")
+        pressure = _table(doc, "dynamic_pressure", where, required=True)
+        q_channel = pressure.get("channel")
+        q_constant = _number(pressure, "constant_pa", where, default=None, low=0.0, high=1e6, label="dynamic_pressure.constant_pa")
+        if (q_channel is None) == (q_constant is None) or (q_channel is not None and not isinstance(q_channel, str)):
+            raise ConfigError(where, "[dynamic_pressure] needs a channel (string) or constant_pa, not both")
+    except RawDataError as exc:  # the shared validators speak of raw data; a map is configuration
+        raise ConfigError(where, exc.reason) from None
+    run = _table(doc, "run", where) if "run" in doc else {}
+    unknown = set(run) - set(RUN_ATTRIBUTES)
+    if unknown:
+        raise ConfigError(where, f"[run] has unknown keys {sorted(unknown)} (known: {', '.join(RUN_ATTRIBUTES)})")
+    for key, spec in run.items():
+        if isinstance(spec, bool) or not isinstance(spec, (int, float, str)):
+            raise ConfigError(where, f"'run.{key}' must be a number, a string, \"property:NAME\" or \"filename:REGEX\"")
+        if spec == "channel" and key != "sample_rate_hz":
+            raise ConfigError(where, f"'run.{key}' = \"channel\" is only for sample_rate_hz")
+        if isinstance(spec, str) and spec.startswith("filename:"):
+            import re
+
+            try:
+                re.compile(spec[len("filename:"):])
+            except re.error as exc:
+                raise ConfigError(where, f"'run.{key}': bad regular expression ({exc})") from None
+    for key in ("run_id", "kind", "start_utc", "sample_rate_hz"):
+        if key not in run:
+            raise ConfigError(where, f"[run] must say where to find '{key}'")
+    return ImportMap(source, channels, unit, gain, excitation, clip, bits, adc_range, q_channel, q_constant, dict(run))

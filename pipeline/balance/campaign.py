@@ -24,7 +24,7 @@ from ..io.loadings import Loadings, read_loadings
 from ..parallel import parallel_map
 from .air import air_density, reynolds_number
 from .axes import tunnel_to_wind_loads
-from .bridge import clipped_sample_count
+from .bridge import clipped_sample_count, counts_to_mvv
 from .calibration_fit import (
     CalibrationCheck,
     CalibrationFit,
@@ -122,18 +122,36 @@ class ElectricalZero:
         return bool(time_s < self.times.min() - 1e-6 or time_s > self.times.max() + 1e-6)
 
 
+#: Noise floor of the spike test for an outputs log that does not tell its converter's
+#: resolution: 1e-6 mV/V, far below any bridge's noise. [mV/V]
+UNKNOWN_RESOLUTION_MVV = 1e-6
+
+
 def log_outputs(log: BalanceLog, parameters: ReductionParameters):
     """A log's bridge outputs [mV/V] with spikes replaced, and the spike count.
+
+    A counts log is converted first; an outputs log (``outputs_mv_v``) is used as it is.
+    Either way the spike test runs in mV/V with one converter step as its noise floor, so
+    the two give the same numbers for the same signal.
 
     Raises
     ------
     RawDataError
-        A sample at the A/D rail (the run is rejected).
+        A sample at the A/D rail (counts at +-2**15, outputs at ``clip_mv_v``): rejected.
     """
-    n_clipped = clipped_sample_count(log.counts, log.adc_bits)
+    if log.signal == "counts":
+        n_clipped = clipped_sample_count(log.counts, log.adc_bits)
+        outputs = counts_to_mvv(log.counts, adc_bits=log.adc_bits, adc_range_v=log.adc_range_v, gain=log.gain, excitation_v=log.excitation_v)
+    else:
+        outputs = log.outputs_mvv
+        n_clipped = int(np.count_nonzero(np.abs(outputs) >= log.clip_mv_v * (1.0 - 1e-12)))
     if n_clipped:
         raise RawDataError(log.path, f"{n_clipped} clipped samples (A/D at its rail); run rejected")
-    return clean_outputs(log.counts, adc_bits=log.adc_bits, adc_range_v=log.adc_range_v, gain=log.gain, excitation_v=log.excitation_v, parameters=parameters)
+    if log.adc_bits and np.all(np.isfinite(log.gain)) and np.isfinite(log.adc_range_v) and np.isfinite(log.excitation_v):
+        resolution = counts_to_mvv(np.ones(6), adc_bits=log.adc_bits, adc_range_v=log.adc_range_v, gain=log.gain, excitation_v=log.excitation_v)
+    else:
+        resolution = UNKNOWN_RESOLUTION_MVV
+    return clean_outputs(outputs, resolution_mvv=resolution, parameters=parameters)
 
 
 def _loaded_record(log: BalanceLog, zero: ElectricalZero, calibration: BalanceCalibration, parameters: ReductionParameters):

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..config import BalanceCalibration, ReductionParameters
 from .axes import balance_to_tunnel, misalignment_rotation, moments_to_ball_centre, tunnel_to_wind_loads
-from .bridge import counts_to_mvv, replace_spikes
+from .bridge import replace_spikes
 from .loads import loads_from_outputs
 from .statistics import batch_means_standard_error, ratio_mean_and_standard_error
 
@@ -49,13 +49,15 @@ class RecordLoads:
     capacity_exceeded: bool
 
 
-def clean_outputs(counts, *, adc_bits, adc_range_v, gain, excitation_v, parameters: ReductionParameters):
-    """Counts -> bridge outputs [mV/V] with spikes replaced; returns ``(outputs, n_spikes)``."""
-    cleaned, mask = replace_spikes(counts, threshold=parameters.spike_threshold, window=parameters.spike_window)
-    outputs = counts_to_mvv(
-        cleaned, adc_bits=adc_bits, adc_range_v=adc_range_v, gain=gain, excitation_v=excitation_v
-    )
-    return outputs, int(np.count_nonzero(mask))
+def clean_outputs(outputs_mvv, *, resolution_mvv, parameters: ReductionParameters):
+    """Bridge outputs [mV/V] with single-sample spikes replaced; returns ``(outputs, n_spikes)``.
+
+    ``resolution_mvv`` (scalar or (6,)) is one step of the converter in mV/V: the smallest
+    noise level the spike test assumes, so a quantised, nearly constant record is not
+    flagged at every step.
+    """
+    cleaned, mask = replace_spikes(outputs_mvv, threshold=parameters.spike_threshold, window=parameters.spike_window, floor=resolution_mvv)
+    return cleaned, int(np.count_nonzero(mask))
 
 
 def record_loads(outputs_mvv, zero_mvv, calibration: BalanceCalibration) -> RecordLoads:

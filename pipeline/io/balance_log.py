@@ -20,7 +20,10 @@ KINDS = ("no_load", "wind_off", "wind_on")
 class BalanceLog:
     """One acquisition of the balance, as read and validated.
 
-    ``counts`` (n, 6) int16 and ``q_pa`` (n,) are ``None`` when only the header was read.
+    ``counts`` (n, 6) int16, or ``outputs_mvv`` (n, 6) float64 [mV/V] for a log holding
+    ``outputs_mv_v`` (``signal`` says which), and ``q_pa`` (n,) are ``None`` when only the
+    header was read. ``adc_bits`` is 0 and ``gain``, ``adc_range_v``, ``excitation_v`` NaN
+    when an outputs log does not give them.
     ``start_s`` is the first sample's time in seconds since the Unix epoch (UTC).
     """
 
@@ -41,7 +44,10 @@ class BalanceLog:
     t_air_k: float
     speed_nominal_mps: float
     n_samples: int
+    signal: str = "counts"  # or "outputs_mv_v"
+    clip_mv_v: np.ndarray | None = None  # (6,) |output| at which the A/D saturated (inf: unknown)
     counts: np.ndarray | None = None
+    outputs_mvv: np.ndarray | None = None
     q_pa: np.ndarray | None = None
 
     @property
@@ -119,22 +125,38 @@ def _header(handle: h5py.File, path: Path) -> BalanceLog:
     rate = _number(attrs, "sample_rate_hz", path)
     if not (math.isfinite(rate) and rate > 0):
         raise RawDataError(path, f"sample_rate_hz {rate!r} is not a positive rate")
-    bits = _number(attrs, "adc_bits", path)
-    if bits != 16:
+    has_counts, has_outputs = "counts" in handle, "outputs_mv_v" in handle
+    if has_counts == has_outputs:
+        raise RawDataError(path, "needs one of the datasets 'counts' or 'outputs_mv_v'" if not has_counts else "holds both 'counts' and 'outputs_mv_v'; a log holds one")
+    # Counts need the converter and amplifier to become mV/V; outputs already are mV/V,
+    # and the same attributes, when given, tell the resolution and the clipping level.
+    need = has_counts
+    bits = _number(attrs, "adc_bits", path, required=need)
+    if has_counts and bits != 16:
         raise RawDataError(path, f"adc_bits {bits!r}: int16 counts need a 16-bit converter")
-    adc_range = _number(attrs, "adc_range_v", path)
-    excitation = _number(attrs, "excitation_v", path)
-    if "gain" not in attrs:
+    if not (math.isnan(bits) or 2 <= bits <= 32):
+        raise RawDataError(path, f"adc_bits {bits!r} is not a converter resolution")
+    adc_range = _number(attrs, "adc_range_v", path, required=need)
+    excitation = _number(attrs, "excitation_v", path, required=need)
+    if "gain" not in attrs and need:
         raise RawDataError(path, "missing attribute 'gain'")
     try:
-        gain = np.broadcast_to(np.asarray(attrs["gain"], dtype=float).ravel(), (6,)).copy()
+        gain = np.broadcast_to(np.asarray(attrs.get("gain", math.nan), dtype=float).ravel(), (6,)).copy()
     except (TypeError, ValueError):
         raise RawDataError(path, "attribute 'gain' must be one number or six") from None
     for name, value in (("adc_range_v", adc_range), ("excitation_v", excitation)):
-        if not (math.isfinite(value) and value > 0):
+        if not (math.isnan(value) and not need) and not (math.isfinite(value) and value > 0):
             raise RawDataError(path, f"{name} {value!r} is not positive")
-    if not np.all(np.isfinite(gain) & (gain > 0)):
+    if not (np.all(np.isnan(gain)) and not need) and not np.all(np.isfinite(gain) & (gain > 0)):
         raise RawDataError(path, "gain must be positive")
+    clip = np.full(6, np.inf)
+    if "clip_mv_v" in attrs:
+        try:
+            clip = np.broadcast_to(np.asarray(attrs["clip_mv_v"], dtype=float).ravel(), (6,)).copy()
+        except (TypeError, ValueError):
+            raise RawDataError(path, "attribute 'clip_mv_v' must be one number or six") from None
+        if not np.all(clip > 0):
+            raise RawDataError(path, "clip_mv_v must be positive")
     p_atm = _number(attrs, "p_atm_pa", path, required=kind != "no_load")
     t_air = _number(attrs, "t_air_k", path, required=kind != "no_load")
     if kind != "no_load":
@@ -147,14 +169,17 @@ def _header(handle: h5py.File, path: Path) -> BalanceLog:
         if "wind_off_run" not in attrs:
             raise RawDataError(path, "wind_on run without a 'wind_off_run' attribute")
         wind_off_run = _text(attrs["wind_off_run"]).strip()
-    for name in ("counts", "q_pa"):
+    signal_name = "counts" if has_counts else "outputs_mv_v"
+    for name in (signal_name, "q_pa"):
         if name not in handle or not isinstance(handle[name], h5py.Dataset):
             raise RawDataError(path, f"missing dataset '{name}'")
-    counts_ds, q_ds = handle["counts"], handle["q_pa"]
-    if counts_ds.dtype != np.int16:
+    counts_ds, q_ds = handle[signal_name], handle["q_pa"]
+    if has_counts and counts_ds.dtype != np.int16:
         raise RawDataError(path, f"counts dtype is {counts_ds.dtype}, expected int16")
+    if has_outputs and counts_ds.dtype != np.float64:
+        raise RawDataError(path, f"outputs_mv_v dtype is {counts_ds.dtype}, expected float64")
     if counts_ds.ndim != 2 or counts_ds.shape[1] != 6:
-        raise RawDataError(path, f"counts has shape {counts_ds.shape}, expected (n, 6)")
+        raise RawDataError(path, f"{signal_name} has shape {counts_ds.shape}, expected (n, 6)")
     n = counts_ds.shape[0]
     if q_ds.shape != (n,):
         raise RawDataError(path, f"q_pa has shape {q_ds.shape}, expected ({n},)")
@@ -171,7 +196,7 @@ def _header(handle: h5py.File, path: Path) -> BalanceLog:
         start_utc=start_utc,
         start_s=start_s,
         sample_rate_hz=rate,
-        adc_bits=int(bits),
+        adc_bits=int(bits) if math.isfinite(bits) else 0,
         adc_range_v=adc_range,
         gain=gain,
         excitation_v=excitation,
@@ -180,6 +205,8 @@ def _header(handle: h5py.File, path: Path) -> BalanceLog:
         t_air_k=t_air,
         speed_nominal_mps=_number(attrs, "speed_nominal_mps", path, required=False),
         n_samples=n,
+        signal=signal_name,
+        clip_mv_v=clip,
     )
 
 
@@ -191,6 +218,18 @@ def _open(path: Path) -> h5py.File:
         if path.stat().st_size == 0:
             reason = "empty file"
         raise RawDataError(path, f"{reason} ({type(exc).__name__})") from None
+
+
+def validate_balance_log_bytes(data: bytes, path) -> BalanceLog:
+    """Validate an in-memory log (before it is written) exactly as a file would be read."""
+    import io
+
+    try:
+        handle = h5py.File(io.BytesIO(data), "r")
+    except (OSError, ValueError) as exc:
+        raise RawDataError(path, f"not a readable HDF5 image ({type(exc).__name__})") from None
+    with handle:
+        return _header(handle, Path(path))
 
 
 def read_balance_log_header(path) -> BalanceLog:
@@ -215,13 +254,17 @@ def read_balance_log(path, header: BalanceLog | None = None) -> BalanceLog:
     with _open(path) as handle:
         header = _header(handle, path) if header is None else header
         try:
-            counts = handle["counts"][...]
+            samples = handle[header.signal][...]
             q_pa = handle["q_pa"][...].astype(float)
         except (OSError, ValueError, KeyError) as exc:
             raise RawDataError(path, f"samples cannot be read, file truncated? ({type(exc).__name__})") from None
     if not np.all(np.isfinite(q_pa)):
         raise RawDataError(path, "q_pa holds non-finite samples")
-    return replace(header, counts=counts, q_pa=q_pa)
+    if header.signal == "counts":
+        return replace(header, counts=samples, q_pa=q_pa)
+    if not np.all(np.isfinite(samples)):
+        raise RawDataError(path, "outputs_mv_v holds non-finite samples")
+    return replace(header, outputs_mvv=samples, q_pa=q_pa)
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,20 @@ from .campaign import read_toml
 
 CONDITION_FORMAT = "rugby-psp-condition/1"
 _FRAME = re.compile(r"^(dark|off|on|flat)_(\d{3})\.tif$")
+_STACK = re.compile(r"^(dark|off|on|flat)\.tif$")
+
+
+@dataclass(frozen=True)
+class StackPage:
+    """One frame of a multi-page TIFF stack (``dark.tif``, ``off.tif``, ``on.tif``)."""
+
+    path: Path
+    index: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.path.name}[{self.index}]"
+
 
 
 @dataclass(frozen=True)
@@ -44,7 +58,13 @@ class ConditionMeta:
     rvec: tuple[float, float, float] | None
     tvec_m: tuple[float, float, float] | None
     taps: tuple[Tap, ...]
-    frames: dict
+    frames: dict  # kind -> list of Path (one file a frame) or of StackPage (a stack)
+
+    @property
+    def files(self) -> list[Path]:
+        """Every image file of the condition (a stack once)."""
+        paths = [getattr(f, "path", f) for kind in ("dark", "off", "on", "flat") for f in self.frames[kind]]
+        return list(dict.fromkeys(paths))
 
 
 @dataclass(frozen=True)
@@ -109,14 +129,21 @@ def read_condition_meta(folder) -> ConditionMeta:
                 p_pa=_finite(tap, "p_pa", where, low=1e3, high=2e6),
             )
         )
-    frames = {"dark": [], "off": [], "on": [], "flat": []}  # flat_NNN.tif: optional extension
+    frames = {"dark": [], "off": [], "on": [], "flat": []}  # flat: optional extension
+    stacks = {}
     for path in sorted(folder.glob("*.tif")):
         match = _FRAME.match(path.name)
         if match:
             frames[match.group(1)].append(path)
+        elif _STACK.match(path.name):
+            stacks[_STACK.match(path.name).group(1)] = path
+    if stacks and any(frames.values()):
+        raise RawDataError(folder, "holds both single frames (kind_NNN.tif) and stacks (kind.tif); a condition uses one layout")
+    for kind, path in stacks.items():
+        frames[kind] = [StackPage(path, k) for k in range(stack_length(path))]
     for kind in ("off", "on"):
         if not frames[kind]:
-            raise RawDataError(folder, f"no {kind}_NNN.tif images")
+            raise RawDataError(folder, f"no {kind}_NNN.tif images (nor an {kind}.tif stack)")
     q = _finite(doc, "q_pa", where, low=0.0)
     if q <= 0:
         raise RawDataError(where, "'q_pa' must be positive")
@@ -139,14 +166,38 @@ def read_condition_meta(folder) -> ConditionMeta:
     )
 
 
-def read_frame(path) -> np.ndarray:
-    """One single-channel 16-bit TIFF as uint16 (h, w)."""
-    path = Path(path)
+def _quiet():
     # OpenCV would print libtiff's complaints on stderr; the reason goes into our one line.
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+
+
+def stack_length(path) -> int:
+    """Frames in a multi-page TIFF (0 when it cannot be read)."""
+    _quiet()
+    path = Path(path)
+    try:
+        return int(cv2.imcount(str(path), cv2.IMREAD_UNCHANGED)) if path.is_file() and path.stat().st_size else 0
+    except cv2.error:
+        return 0
+
+
+def read_frame(frame) -> np.ndarray:
+    """One single-channel 16-bit frame as uint16 (h, w): a TIFF file, or a page of a stack
+    (:class:`StackPage`, decoded alone, so a stack is never held in memory whole)."""
+    _quiet()
+    path = Path(getattr(frame, "path", frame))
     if not path.is_file():
         raise RawDataError(path, "is missing or not a file")
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if isinstance(frame, StackPage):
+        try:
+            ok, pages = cv2.imreadmulti(str(path), start=frame.index, count=1, flags=cv2.IMREAD_UNCHANGED)
+        except cv2.error:
+            ok, pages = False, []
+        image = pages[0] if ok and pages else None
+        if image is None:
+            raise RawDataError(path, f"page {frame.index} is not a readable TIFF image (truncated or damaged stack)")
+    else:
+        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None:
         size = path.stat().st_size
         raise RawDataError(path, "empty file" if size == 0 else f"not a readable TIFF image (truncated or damaged, {size} bytes)")
@@ -158,9 +209,10 @@ def read_frame(path) -> np.ndarray:
 
 
 def mean_stack(paths, *, shape=None) -> StackMean:
-    """Stream a stack of frames into its float64 mean and per-pixel maximum.
+    """Stream frames (files or stack pages) into their float64 mean and per-pixel maximum.
 
-    Every frame must be uint16 and of ``shape`` (or of the first frame's shape).
+    Every frame must be uint16 and of ``shape`` (or of the first frame's shape); one frame
+    is in memory at a time.
     """
     total = maximum = None
     for path in paths:
@@ -168,7 +220,9 @@ def mean_stack(paths, *, shape=None) -> StackMean:
         if shape is None:
             shape = frame.shape
         if frame.shape != tuple(shape):
-            raise RawDataError(path, f"size {frame.shape[1]}x{frame.shape[0]} differs from {shape[1]}x{shape[0]}")
+            where = getattr(path, "path", path)
+            page = f" page {path.index}:" if isinstance(path, StackPage) else ""
+            raise RawDataError(where, f"{page} size {frame.shape[1]}x{frame.shape[0]} differs from {shape[1]}x{shape[0]}".strip())
         if total is None:
             total = frame.astype(np.float64)
             maximum = frame.copy()

@@ -5,6 +5,7 @@ A lab campaign is never written to; these functions create new files.
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 from typing import Any, Mapping
@@ -12,7 +13,7 @@ from typing import Any, Mapping
 import h5py
 import numpy as np
 
-from .atomic import atomic_path, write_bytes_atomic
+from .atomic import write_bytes_atomic
 from .text import write_text_atomic
 
 
@@ -80,24 +81,30 @@ def write_toml(path, document: Mapping[str, Any], *, inline: tuple[str, ...] = (
     return write_text_atomic(dumps_toml(document, inline=inline), path)
 
 
-def write_balance_log(path, counts, q_pa, attrs: Mapping[str, Any], *, overwrite: bool = True) -> Path:
-    """Write one ``rugby-balance-log/1`` HDF5 file.
+def balance_log_bytes(signal, q_pa, attrs: Mapping[str, Any], *, signal_name: str = "counts") -> bytes:
+    """One ``rugby-balance-log/1`` HDF5 file, in memory.
 
     Parameters
     ----------
-    counts : (n, 6) int16 array_like
+    signal : (n, 6) array_like
+        ``counts`` (int16) or ``outputs_mv_v`` (float64, mV/V), as ``signal_name`` says.
     q_pa : (n,) float array_like
     attrs : mapping
         Root attributes (``format``, ``run_id``, ``kind``, ...).
     """
-    path = Path(path)
-    with atomic_path(path, overwrite=overwrite) as tmp:
-        with h5py.File(tmp, "w", track_order=True) as handle:
-            handle.create_dataset("counts", data=np.asarray(counts, dtype=np.int16))
-            handle.create_dataset("q_pa", data=np.asarray(q_pa, dtype=np.float32))
-            for key, value in attrs.items():
-                handle.attrs[key] = value
-    return path
+    dtype = np.int16 if signal_name == "counts" else np.float64
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w", track_order=True) as handle:
+        handle.create_dataset(signal_name, data=np.asarray(signal, dtype=dtype))
+        handle.create_dataset("q_pa", data=np.asarray(q_pa, dtype=np.float32))
+        for key, value in attrs.items():
+            handle.attrs[key] = value
+    return buffer.getvalue()
+
+
+def write_balance_log(path, counts, q_pa, attrs: Mapping[str, Any], *, overwrite: bool = True, signal_name: str = "counts") -> Path:
+    """Write one ``rugby-balance-log/1`` HDF5 file atomically (see :func:`balance_log_bytes`)."""
+    return write_bytes_atomic(balance_log_bytes(counts, q_pa, attrs, signal_name=signal_name), path, overwrite=overwrite)
 
 
 def write_tiff16(path, image) -> Path:
@@ -122,8 +129,6 @@ def write_csv(path, header: list[str], rows) -> Path:
 
 def write_npz(path, **arrays) -> Path:
     """Write arrays to a compressed ``.npz`` file atomically (the virtual tunnel's truth)."""
-    import io
-
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
     return write_bytes_atomic(buffer.getvalue(), path)

@@ -103,8 +103,7 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
             calibration=calibration,
             semi_axes_m=semi_axes,
         )
-        frames = [p for kind in ("dark", "off", "on", "flat") for p in meta.frames[kind]]
-        hashes = input_hashes(shared_inputs + [folder / "meta.toml"] + frames, raw_dir)
+        hashes = input_hashes(shared_inputs + [folder / "meta.toml"] + meta.files, raw_dir)
         ds.attrs.update(
             {
                 **cf_global_attrs(
