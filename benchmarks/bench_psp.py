@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 import resource
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -58,6 +60,21 @@ def main():
         print(f"large stack {args.large_frames} x {args.large_size}^2 ({size_gb:.2f} GB of uint16): streamed mean in {seconds:.2f} s, "
               f"peak RSS {max(_rss_mb(), before):.0f} MB (the stack itself would be {size_gb * 1e3:.0f} MB as uint16, "
               f"{size_gb * 4e3:.0f} MB as float64); mean {stack.mean.mean():.1f}")
+        # The same frames as one multi-page TIFF (off.tif), averaged in a fresh process so
+        # its peak memory is the stack reader's alone.
+        import cv2
+
+        stack_path = Path(tmp) / "off.tif"
+        assert cv2.imwritemulti(str(stack_path), [base] * args.large_frames)
+        code = (
+            "import resource, time; from pipeline.io.psp import StackPage, mean_stack, stack_length; "
+            f"p = {str(stack_path)!r}; t = time.perf_counter(); "
+            "m = mean_stack([StackPage(__import__('pathlib').Path(p), k) for k in range(stack_length(p))]); "
+            "print(f'{time.perf_counter() - t:.2f} {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} {m.count}')"
+        )
+        seconds, peak, count = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+        print(f"multi-page stack off.tif ({count} pages, {stack_path.stat().st_size / 1e9:.2f} GB): streamed mean in {seconds} s, "
+              f"peak RSS of that process {peak} MB")
 
 
 if __name__ == "__main__":
