@@ -9,7 +9,7 @@ OUT    ?= processed
 KICK   ?= kicks/paper-fig10.toml
 STAMP  := $(VENV)/.installed
 
-.PHONY: all venv demo check calibration tables psp trajectory qa test reliability benchmark clean
+.PHONY: all venv demo watch check calibration tables psp trajectory qa test reliability benchmark clean
 
 # Every stage in order; a stage whose inputs and parameters are unchanged is skipped.
 all: demo
@@ -26,6 +26,10 @@ $(STAMP): pyproject.toml
 # The demo campaign is written only when $(RAW) holds no campaign.toml.
 demo: $(STAMP)
 	$(PY) -m pipeline demo --raw $(RAW) --if-missing
+
+# Live reduction during a tunnel entry: runs until Ctrl-C.
+watch: $(STAMP)
+	$(PY) -m pipeline watch --raw $(RAW) --out $(OUT)
 
 # Every problem of the campaign, one line each; reduces nothing.
 check: demo

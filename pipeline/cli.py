@@ -172,6 +172,16 @@ def _cmd_check(args) -> int:
     return EXIT_INPUT_FAILED if result.problems else EXIT_OK
 
 
+def _cmd_watch(args) -> int:
+    from .watch import watch
+
+    raw = _campaign_folder(args.raw)
+    with _writing(args.out):
+        watch(raw, args.out, poll_s=args.poll_interval, settle_s=args.settle, polling=args.poll, plots=not args.no_plots,
+              emit_problem=lambda line: print(line, file=sys.stderr, flush=True), emit_status=lambda line: print(line, flush=True))
+    return EXIT_OK
+
+
 def _cmd_info(args) -> int:
     from .io.provenance_info import read_provenance
 
@@ -230,6 +240,13 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="every problem of a campaign folder, one line each; reduces nothing")
     check.add_argument("--raw", default="raw", help="campaign folder (default raw)")
     check.set_defaults(func=_cmd_check)
+
+    live = _with_raw_and_out(sub.add_parser("watch", help="live reduction during a tunnel entry: each run reduced as it lands (Ctrl-C to stop)"))
+    live.add_argument("--poll", action="store_true", help="poll the folder instead of waiting for file-system events (network file systems)")
+    live.add_argument("--poll-interval", type=float, default=0.5, help="seconds between scans (default 0.5)")
+    live.add_argument("--settle", type=float, default=1.0, help="seconds a file must stay unchanged to count as complete (default 1.0)")
+    live.add_argument("--no-plots", action="store_true", help="products and the page only, no QA figures")
+    live.set_defaults(func=_cmd_watch)
 
     info = sub.add_parser("info", help="print the provenance of a product (NetCDF, JSON or PNG)")
     info.add_argument("file")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import threading
 from typing import Callable, Sequence
 
 from threadpoolctl import threadpool_limits
@@ -55,7 +56,13 @@ def parallel_map(
         if initializer is not None:
             initializer(*initargs)
         return [function(job) for job in wrap(jobs, total=len(jobs))]
-    context = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    # Fork is cheapest, but forking a process that runs other threads (watch's file-system
+    # observer) can deadlock the child on a lock held by a thread it does not have.
+    methods = mp.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        context = mp.get_context("fork")
+    else:
+        context = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
     chunk = chunksize or max(1, len(jobs) // (workers * 8))
     with context.Pool(workers, initializer=_worker_start, initargs=(initializer, initargs)) as pool:
         return list(wrap(pool.imap(function, jobs, chunksize=chunk), total=len(jobs)))

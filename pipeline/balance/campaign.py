@@ -10,8 +10,10 @@ outcomes in job order, so a parallel run is the serial run.
 
 from __future__ import annotations
 
+import hashlib
 import sys
 from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -167,6 +169,22 @@ def _loaded_record(log: BalanceLog, zero: ElectricalZero, calibration: BalanceCa
 
 # --------------------------------------------------------------------------- jobs
 @dataclass(frozen=True)
+class ZeroOutcome:
+    mean_mvv: np.ndarray | None
+    failure: str | None = None
+
+
+def reduce_zero(header: BalanceLog, parameters: ReductionParameters = ReductionParameters()) -> ZeroOutcome:
+    """The mean output of one no-load acquisition: the electrical zero at its time."""
+    try:
+        log = read_balance_log(header.path, header)
+        outputs, _ = log_outputs(log, parameters)
+    except RawDataError as exc:
+        return ZeroOutcome(None, str(exc))
+    return ZeroOutcome(outputs.mean(axis=0))
+
+
+@dataclass(frozen=True)
 class TareJob:
     """One wind-off acquisition to average (the model's weight at its attitude)."""
 
@@ -304,10 +322,52 @@ def _progress(desc):
     return lambda iterable, total=None: tqdm(iterable, total=total, disable=None, file=sys.stderr, leave=False, desc=desc, unit="run")
 
 
+def _identity(path: Path) -> str:
+    stat = path.stat()
+    return f"{path.name}:{stat.st_size}:{stat.st_mtime_ns}"
+
+
+def _calibration_key(calibration: BalanceCalibration) -> bytes:
+    parts = [calibration.form, calibration.max_iterations, calibration.tolerance, calibration.misalignment_deg]
+    arrays = [calibration.capacity, calibration.model_centre_m] + [a for a in (calibration.c1, calibration.c2, calibration.k1, calibration.k2) if a is not None]
+    return repr(parts).encode() + b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in arrays)
+
+
+def _job_key(kind: str, *parts) -> str:
+    from .. import __version__
+
+    digest = hashlib.sha256(f"{kind}:{__version__}".encode())
+    for part in parts:
+        digest.update(part if isinstance(part, bytes) else repr(part).encode())
+    return digest.hexdigest()
+
+
+def _cached_map(function, jobs, keys, cache, *, workers, desc):
+    """``parallel_map`` of the jobs the cache does not already hold (all of them without one)."""
+    if cache is None:
+        return parallel_map(function, jobs, workers=workers, chunksize=4, progress=_progress(desc))
+    results = [cache.get(key) for key in keys]
+    todo = [k for k, r in enumerate(results) if r is None]
+    for k, outcome in zip(todo, parallel_map(function, [jobs[k] for k in todo], workers=workers, chunksize=4, progress=_progress(desc))):
+        results[k] = outcome
+        cache.put(keys[k], outcome)
+    return results
+
+
 def reduce_balance_campaign(
-    raw_dir, campaign: CampaignConfig, calibration: BalanceCalibration, parameters: ReductionParameters, *, workers=None
+    raw_dir, campaign: CampaignConfig, calibration: BalanceCalibration, parameters: ReductionParameters, *, workers=None, logs=None, cache=None
 ) -> CampaignReduction:
     """Reduce every balance log of a campaign with a forward or inverse ``calibration``.
+
+    Parameters
+    ----------
+    logs : sequence of Path, optional, keyword-only
+        The logs to use (default: every ``balance/runs/*.h5``); ``watch`` passes the
+        complete ones.
+    cache : pipeline.io.run_cache.RunCache, optional, keyword-only
+        Per-run outcomes already computed, keyed by everything a run's reduction depends
+        on (the log file, its wind-off average, its interpolated zero, the calibration,
+        the parameters): with one, a run is reduced once however often the campaign is.
 
     Raises
     ------
@@ -315,7 +375,7 @@ def reduce_balance_campaign(
         No logs, no usable no-load acquisition, or no wind-on run that could be read.
     """
     failures: list[str] = []
-    paths = find_balance_logs(raw_dir)
+    paths = sorted(logs) if logs is not None else find_balance_logs(raw_dir)
     runs_folder = Path(raw_dir) / "balance" / "runs"
     if not paths:
         raise RawDataError(runs_folder, "no balance logs (*.h5)")
@@ -346,16 +406,15 @@ def reduce_balance_campaign(
     unreadable = len(records)
 
     zero_ids, zero_times, zero_outputs = [], [], []
-    for header in sorted((h for h in headers.values() if h.kind == "no_load"), key=lambda h: h.start_s):
-        try:
-            log = read_balance_log(header.path, header)
-            outputs, _ = log_outputs(log, parameters)
-        except RawDataError as exc:
-            failures.append(str(exc))
+    no_loads = sorted((h for h in headers.values() if h.kind == "no_load"), key=lambda h: h.start_s)
+    zero_keys = [_job_key("zero", _identity(h.path), parameters) for h in no_loads]
+    for header, outcome in zip(no_loads, _cached_map(partial(reduce_zero, parameters=parameters), no_loads, zero_keys, cache, workers=1, desc="no-load zeros")):
+        if outcome.failure:
+            failures.append(outcome.failure)
             continue
         zero_ids.append(header.run_id)
-        zero_times.append(log.mid_time_s)
-        zero_outputs.append(outputs.mean(axis=0))
+        zero_times.append(header.mid_time_s)
+        zero_outputs.append(outcome.mean_mvv)
     if not zero_ids:
         raise RawDataError(runs_folder, "no usable no_load acquisition: the electrical zero is unknown")
     zero = ElectricalZero(np.array(zero_times), np.array(zero_outputs), tuple(zero_ids))
@@ -363,8 +422,12 @@ def reduce_balance_campaign(
     wind_on = sorted((h for h in headers.values() if h.kind == "wind_on"), key=lambda h: h.start_s)
     needed = sorted({h.wind_off_run for h in wind_on} & {k for k, h in headers.items() if h.kind == "wind_off"})
     tare_jobs = [TareJob(headers[run_id], zero, calibration, parameters) for run_id in needed]
+    calibration_key = _calibration_key(calibration)
+    tare_keys = [
+        _job_key("tare", _identity(j.header.path), zero.at(j.header.mid_time_s).tobytes(), calibration_key, parameters) for j in tare_jobs
+    ]
     tares: dict[str, WindOffTare] = {}
-    for run_id, outcome in zip(needed, parallel_map(reduce_tare, tare_jobs, workers=workers, chunksize=4, progress=_progress("wind-off tares"))):
+    for run_id, outcome in zip(needed, _cached_map(reduce_tare, tare_jobs, tare_keys, cache, workers=workers, desc="wind-off tares")):
         if outcome.failure:
             failures.append(outcome.failure)
             problems[run_id] = f"its wind-off run {run_id} was rejected"
@@ -386,8 +449,16 @@ def reduce_balance_campaign(
         )
         for h in wind_on
     ]
+    wind_on_keys = [
+        _job_key(
+            "wind_on", _identity(j.header.path), None if j.wind_off is None else (_identity(j.wind_off.path), j.wind_off.alpha_deg, j.wind_off.sigma_deg),
+            b"" if j.tare is None else j.tare.mean.tobytes() + j.tare.standard_error.tobytes(), j.tare_problem,
+            zero.at(j.header.mid_time_s).tobytes(), zero.extrapolated(j.header.mid_time_s), calibration_key, parameters, j.model, j.want_spectrum,
+        )
+        for j in jobs
+    ]
     spectrum = None
-    for outcome in parallel_map(reduce_wind_on, jobs, workers=workers, chunksize=4, progress=_progress("wind-on runs")):
+    for outcome in _cached_map(reduce_wind_on, jobs, wind_on_keys, cache, workers=workers, desc="wind-on runs"):
         records.append(outcome.record)
         if outcome.failure:
             failures.append(outcome.failure)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import xarray as xr
 
@@ -52,7 +54,8 @@ def coefficients_against_alpha(table: xr.Dataset):
         values = table[name].values
         se = table[f"{name}_std_error"].values
         count = np.sum(np.isfinite(values), axis=1)
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():  # an alpha with no valid run yet stays NaN
+            warnings.simplefilter("ignore", RuntimeWarning)
             mean = np.nanmean(values, axis=1)
             mean_se = np.sqrt(np.nansum(se**2, axis=1)) / np.maximum(count, 1)
             low, high = np.nanmin(values, axis=1), np.nanmax(values, axis=1)

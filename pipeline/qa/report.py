@@ -60,8 +60,11 @@ def _table(caption, header, rows):
     return f"<table><caption style='text-align:left;font-weight:600;padding:4px 0'>{html.escape(caption)}</caption><tr>{head}</tr>{body}</table>"
 
 
-def render_report(title: str, subtitle: str, sections: list[Section]) -> str:
-    """The whole page as a string (no external resources but the PNGs beside it)."""
+def render_report(title: str, subtitle: str, sections: list[Section], *, refresh_s: float | None = None) -> str:
+    """The whole page as a string (no external resources but the PNGs beside it).
+
+    ``refresh_s`` makes an open browser reload the page that often (live reduction).
+    """
     nav = "".join(f"<a href='#s{k}'>{html.escape(s.title)}</a>" for k, s in enumerate(sections))
     parts = []
     for k, s in enumerate(sections):
@@ -81,6 +84,8 @@ def render_report(title: str, subtitle: str, sections: list[Section]) -> str:
         parts.append("".join(items))
     return (
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+        + (f"<meta http-equiv='refresh' content='{refresh_s:g}'>" if refresh_s else "")
+        + ""
         f"<title>{html.escape(title)}</title><style>{_STYLE}</style><script>{_SCRIPT}</script></head>"
         f"<body><header><h1>{html.escape(title)}</h1><p>{html.escape(subtitle)}</p></header>"
         f"<nav>{nav}</nav><main>{''.join(parts)}</main></body></html>\n"

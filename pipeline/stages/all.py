@@ -54,15 +54,16 @@ def _existing(paths):
     return tuple(p for p in paths if p.is_file())
 
 
-def tables_spec(raw_dir, out_dir, *, plots=True, workers=None, parameters=ReductionParameters()) -> StageSpec:
-    """The balance stage: campaign, calibration and every log."""
+def tables_spec(raw_dir, out_dir, *, plots=True, workers=None, parameters=ReductionParameters(), logs=None, cache=None) -> StageSpec:
+    """The balance stage: campaign, calibration and every log (or the ``logs`` given)."""
     from .tables import run_tables
 
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
-    inputs = _existing([raw_dir / "campaign.toml", *_files(raw_dir / "balance", "*.toml"), *_files(raw_dir / "balance", "*.csv"), *find_balance_logs(raw_dir)])
+    logs = find_balance_logs(raw_dir) if logs is None else sorted(logs)
+    inputs = _existing([raw_dir / "campaign.toml", *_files(raw_dir / "balance", "*.toml"), *_files(raw_dir / "balance", "*.csv"), *logs])
     return StageSpec(
         "tables", inputs, {"reduction": parameters.as_dict(), "plots": plots},
-        lambda: run_tables(raw_dir, out_dir, parameters=parameters, plots=plots, workers=workers),
+        lambda: run_tables(raw_dir, out_dir, parameters=parameters, plots=plots, workers=workers, logs=logs, cache=cache),
     )
 
 
@@ -87,13 +88,20 @@ def has_calibration_work(raw_dir) -> bool:
     return calibration.form == "fit" or loadings_path(raw_dir, calibration).is_file()
 
 
-def psp_spec(raw_dir, out_dir, *, plots=True, parameters=PspParameters()) -> StageSpec:
-    """The PSP stage: campaign and everything under ``psp/``."""
+def psp_spec(raw_dir, out_dir, *, plots=True, parameters=PspParameters(), conditions=None, cache=None) -> StageSpec:
+    """The PSP stage: campaign and everything under ``psp/`` (or the ``conditions`` given)."""
     from .psp import run_psp
 
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
-    inputs = _existing([raw_dir / "campaign.toml", *_files(raw_dir / "psp")])
-    return StageSpec("psp", inputs, {"psp": parameters.as_dict(), "plots": plots}, lambda: run_psp(raw_dir, out_dir, parameters=parameters, plots=plots))
+    files = _files(raw_dir / "psp")
+    if conditions is not None:
+        chosen = {Path(c).name for c in conditions}
+        files = [f for f in files if "conditions" not in f.relative_to(raw_dir / "psp").parts[:1] or f.relative_to(raw_dir / "psp" / "conditions").parts[0] in chosen]
+    inputs = _existing([raw_dir / "campaign.toml", *files])
+    return StageSpec(
+        "psp", inputs, {"psp": parameters.as_dict(), "plots": plots},
+        lambda: run_psp(raw_dir, out_dir, parameters=parameters, plots=plots, conditions=conditions, cache=cache),
+    )
 
 
 def trajectory_spec(tables, kick_path, out_dir, *, plots=True, sweep=True, workers=None) -> StageSpec:

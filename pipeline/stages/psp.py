@@ -50,8 +50,23 @@ def _condition_inputs(meta, shape):
     )
 
 
-def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), plots: bool = True) -> StageReport:
-    """Reduce every PSP condition of a campaign; a bad condition is reported and skipped."""
+def _condition_key(folder: Path, shared_inputs, parameters: PspParameters) -> str:
+    import hashlib
+
+    from .. import __version__
+
+    digest = hashlib.sha256(f"psp:{__version__}:{parameters.as_dict()}".encode())
+    for path in sorted([*shared_inputs, *folder.rglob("*")]):
+        if path.is_file():
+            stat = path.stat()
+            digest.update(f"{path}:{stat.st_size}:{stat.st_mtime_ns}".encode())
+    return digest.hexdigest()
+
+
+def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), plots: bool = True, conditions=None, cache=None) -> StageReport:
+    """Reduce every PSP condition of a campaign (or the ``conditions`` folders given); a bad
+    condition is reported and skipped. With a ``cache`` (:class:`~pipeline.io.run_cache.RunCache`)
+    a condition whose files are unchanged is not reduced again."""
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
     report = StageReport("psp")
     campaign = read_campaign(raw_dir)
@@ -76,12 +91,18 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
     except CalibrationFitError as exc:
         raise RawDataError(cal_path, f"cannot be fitted: {exc}") from None
     report.figures["paint_calibration_residual_rms"] = round(calibration.residual_rms, 6)
-    folders = find_conditions(raw_dir)
+    folders = find_conditions(raw_dir) if conditions is None else sorted(Path(c) for c in conditions)
     if not folders:
         raise RawDataError(raw_dir / "psp" / "conditions", "no PSP condition folders")
     shared_inputs = [raw_dir / "campaign.toml", raw_dir / "psp" / "markers.csv", cal_path]
     datasets = {}
     for folder in tqdm(folders, disable=None, file=sys.stderr, leave=False, desc="PSP conditions", unit="condition"):
+        key = _condition_key(folder, shared_inputs, parameters) if cache is not None else None
+        cached = cache.get(key) if cache is not None else None
+        if cached is not None:
+            report.products.append(write_dataset_atomic(cached, out_dir / "psp" / f"{folder.name}.nc"))
+            datasets[folder.name] = cached
+            continue
         try:
             meta = read_condition_meta(folder)
             inputs = _condition_inputs(meta, (cam.height_px, cam.width_px))
@@ -116,6 +137,8 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
         )
         report.products.append(write_dataset_atomic(ds, out_dir / "psp" / f"{meta.id}.nc"))
         datasets[meta.id] = ds
+        if cache is not None:
+            cache.put(key, ds)
     report.figures["conditions_processed"] = len(datasets)
     report.figures["conditions_failed"] = len(folders) - len(datasets)
     if datasets:

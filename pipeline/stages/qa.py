@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import html
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -108,8 +109,35 @@ def _calibration_section(out_dir: Path, qa_dir: Path) -> Section | None:
     return section
 
 
-def run_qa(raw_dir, out_dir) -> StageReport:
-    """Write ``OUT/qa/index.html`` from what the other stages produced."""
+@dataclass(frozen=True)
+class LiveStatus:
+    """What a live reduction (``watch``) shows at the top of the page.
+
+    ``arrived``: (time, file) of the latest complete files, newest first; ``waiting``: lines
+    saying what waits and why; ``rejected``: the failure lines so far; ``refresh_s``: how
+    often an open browser reloads the page.
+    """
+
+    started: str
+    arrived: tuple = ()
+    waiting: tuple = ()
+    rejected: tuple = ()
+    refresh_s: float = 5.0
+
+
+def _live_section(live: LiveStatus) -> Section:
+    section = Section("Live reduction")
+    section.intro = html.escape(f"watch running since {live.started}; this page reloads itself every {live.refresh_s:g} s.")
+    section.tables.append(("Arrived last (newest first)", ["time (UTC)", "file"], [list(a) for a in live.arrived[:12]] or [["-", "nothing yet"]]))
+    section.tables.append(("Waiting", ["what", "why"], [list(w) for w in live.waiting] or [["-", "nothing waits"]]))
+    if live.rejected:
+        section.missing.extend(live.rejected)
+    return section
+
+
+def run_qa(raw_dir, out_dir, *, live: LiveStatus | None = None) -> StageReport:
+    """Write ``OUT/qa/index.html`` from what the other stages produced (with ``live``,
+    the page of a running ``watch``: what arrived, what waits, what was rejected)."""
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
     qa_dir = out_dir / "qa"
     report = StageReport("qa")
@@ -203,7 +231,8 @@ def run_qa(raw_dir, out_dir) -> StageReport:
     page = render_report(
         f"QA report: campaign '{name}'",
         f"raw data {raw_dir} -> products {out_dir}; read this page before trusting the campaign",
-        [overview, *([calibration] if calibration else []), balance, coefficients, psp, flight],
+        [*([_live_section(live)] if live else []), overview, *([calibration] if calibration else []), balance, coefficients, psp, flight],
+        refresh_s=live.refresh_s if live else None,
     )
     report.products.append(write_text_atomic(page, qa_dir / "index.html"))
     sections = [s for s in (calibration, balance, coefficients, psp, flight) if s is not None]

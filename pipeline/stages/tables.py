@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..balance.campaign import loadings_path, reduce_balance_campaign, resolve_calibration
-from ..balance.reduce import FLAG_REJECTED
+from ..balance.reduce import FLAG_REJECTED, FLAG_ZERO_EXTRAPOLATED
 from ..config import ReductionParameters
 from ..io import read_calibration, read_campaign
 from ..io.figures import save_figure
@@ -19,14 +19,14 @@ from ..tables import build_coefficient_table
 from .report import StageReport
 
 
-def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionParameters(), plots: bool = True, workers=None) -> StageReport:
+def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionParameters(), plots: bool = True, workers=None, logs=None, cache=None) -> StageReport:
     """Run the balance stage on a campaign folder; see :mod:`pipeline.cli` for the command."""
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
     report = StageReport("tables")
     campaign = read_campaign(raw_dir)
     given = read_calibration(raw_dir)
     calibration = resolve_calibration(raw_dir, given).used
-    reduction = reduce_balance_campaign(raw_dir, campaign, calibration, parameters, workers=workers)
+    reduction = reduce_balance_campaign(raw_dir, campaign, calibration, parameters, workers=workers, logs=logs, cache=cache)
     for line in reduction.failures:
         report.fail(line)
     runs, planned = reduction.runs, reduction.planned_attitudes_deg
@@ -80,6 +80,7 @@ def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionP
             "runs_rejected": int(runs.sizes["run"]) - valid,
             "table_shape": tuple(int(v) for v in table["CD"].shape),
             "table_nan_points": int(np.isnan(table["CD"].values).sum()),
+            "runs_zero_extrapolated": int(np.count_nonzero(runs["flags"].values & FLAG_ZERO_EXTRAPOLATED)),
         }
     )
     if plots:
