@@ -6,6 +6,7 @@ import tomllib
 from pathlib import Path
 
 from ..config import BalanceCalibration, CampaignConfig, calibration_from_mapping, campaign_from_mapping
+from .reading import read_refusal
 from ..errors import RawDataError
 
 
@@ -15,12 +16,8 @@ def read_toml(path) -> dict:
     try:
         with open(path, "rb") as handle:
             return tomllib.load(handle)
-    except FileNotFoundError:
-        raise RawDataError(path, "file is missing") from None
-    except IsADirectoryError:
-        raise RawDataError(path, "is a folder, not a file") from None
     except OSError as exc:
-        raise RawDataError(path, f"cannot be read ({exc.strerror or type(exc).__name__})") from None
+        raise read_refusal(path, exc) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise RawDataError(path, f"not valid TOML ({str(exc).splitlines()[0]})") from None
 

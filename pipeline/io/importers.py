@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import BALANCE_LOG_FORMAT, RUN_ATTRIBUTES, ImportMap
+from .reading import read_refusal
 from ..errors import ProductWriteError, RawDataError
 from .atomic import write_bytes_atomic
 from .balance_log import validate_balance_log_bytes
@@ -132,7 +133,7 @@ def read_delimited(path, bridge_channels) -> SourceFile:
     except UnicodeDecodeError:
         raise RawDataError(path, "not a text file") from None
     except OSError as exc:
-        raise RawDataError(path, f"cannot be read ({exc.strerror or type(exc).__name__})") from None
+        raise read_refusal(path, exc) from None
     lines = text.splitlines()
     properties, k = {}, 0
     while k < len(lines) and (lines[k].startswith("#") or not lines[k].strip()):

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .reading import read_refusal
 from ..errors import RawDataError
 
 LOAD_COLUMNS = ("Fx_n", "Fy_n", "Fz_n", "Mx_nm", "My_nm", "Mz_nm")
@@ -72,12 +73,8 @@ def read_loadings(path, channels) -> Loadings:
             if missing:
                 raise RawDataError(path, f"header lacks the column(s) {', '.join(missing)}")
             rows = [(reader.line_num, r) for r in reader]
-    except FileNotFoundError:
-        raise RawDataError(path, "file is missing (form \"fit\" needs the rig's loading schedule)") from None
-    except IsADirectoryError:
-        raise RawDataError(path, "is a folder, not a file") from None
     except OSError as exc:
-        raise RawDataError(path, f"cannot be read ({exc.strerror or type(exc).__name__})") from None
+        raise read_refusal(path, exc, missing="file is missing (form \"fit\" needs the rig's loading schedule)") from None
     except (UnicodeDecodeError, csv.Error):
         raise RawDataError(path, "not a CSV text file") from None
     if not rows:

@@ -11,6 +11,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .reading import read_refusal
 from ..errors import RawDataError
 from .campaign import read_toml
 
@@ -242,12 +243,8 @@ def _read_csv(path, columns):
             if reader.fieldnames is None or any(c not in reader.fieldnames for c in columns):
                 raise RawDataError(path, f"header must name {', '.join(columns)}")
             rows = list(reader)
-    except FileNotFoundError:
-        raise RawDataError(path, "file is missing") from None
-    except IsADirectoryError:
-        raise RawDataError(path, "is a folder, not a file") from None
     except OSError as exc:
-        raise RawDataError(path, f"cannot be read ({exc.strerror or type(exc).__name__})") from None
+        raise read_refusal(path, exc) from None
     except (UnicodeDecodeError, csv.Error):
         raise RawDataError(path, "not a CSV text file") from None
     return rows
