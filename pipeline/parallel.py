@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-import threading
 from typing import Callable, Sequence
 
 from threadpoolctl import threadpool_limits
@@ -56,13 +55,10 @@ def parallel_map(
         if initializer is not None:
             initializer(*initargs)
         return [function(job) for job in wrap(jobs, total=len(jobs))]
-    # Fork is cheapest, but forking a process that runs other threads (watch's file-system
-    # observer) can deadlock the child on a lock held by a thread it does not have.
-    methods = mp.get_all_start_methods()
-    if "fork" in methods and threading.active_count() == 1:
-        context = mp.get_context("fork")
-    else:
-        context = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+    # Fork is cheapest. A process that runs other threads must not fork (the child can
+    # deadlock on a lock one of them held): watch, whose file-system observer is a thread,
+    # reduces with workers=1.
+    context = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
     chunk = chunksize or max(1, len(jobs) // (workers * 8))
     with context.Pool(workers, initializer=_worker_start, initargs=(initializer, initargs)) as pool:
         return list(wrap(pool.imap(function, jobs, chunksize=chunk), total=len(jobs)))

@@ -167,7 +167,8 @@ def update(raw_dir: Path, out_dir: Path, state: WatchState, cache: RunCache, *, 
     changed = False
     if logs and log_key != state.reduced_logs:
         new = [p for p, _ in log_key if state.reduced_logs is None or (p, state.seen[p].signature) not in state.reduced_logs]
-        outcome = execute(tables_spec(raw_dir, out_dir, plots=plots, logs=logs, cache=cache), out_dir)
+        # One process: the observer is a thread, and a process with threads must not fork.
+        outcome = execute(tables_spec(raw_dir, out_dir, plots=plots, logs=logs, cache=cache, workers=1), out_dir)
         _print_new(state, outcome.failures, emit_problem)
         state.reduced_logs = log_key
         state.arrived[:0] = [(_utc(), p.name) for p in reversed(new)]
