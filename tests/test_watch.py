@@ -153,3 +153,28 @@ def test_a_restart_reduces_nothing_twice(session):
             watcher.kill()
     assert watcher.returncode == 0, stderr
     assert "watch stopped: 0 runs reduced in this session" in stdout, stdout
+
+
+def test_the_polling_observer_works_too(tmp_path):
+    """``--poll`` (network file systems): watchdog's polling observer, in a thread here."""
+    import threading
+
+    from pipeline.watch import watch
+
+    source = tmp_path / "source"
+    write_demo_campaign(source, BalanceDemoSettings(alpha_deg=(0.0, 90.0), sigma_deg=(0.0,), wind_on_s=2.0, wind_off_s=1.0, no_load_s=1.0, settle_s=2.0, seed=5), psp=None)
+    live, out = tmp_path / "live", tmp_path / "out"
+    shutil.copytree(source, live, ignore=shutil.ignore_patterns("*.h5"))
+    (live / "balance" / "runs").mkdir(exist_ok=True)
+    stop, lines = threading.Event(), []
+    thread = threading.Thread(target=watch, args=(live, out), kwargs={"poll_s": 0.25, "settle_s": 0.5, "polling": True, "plots": False, "stop": stop, "emit_problem": lines.append, "emit_status": lambda line: None})
+    thread.start()
+    try:
+        for path in sorted((source / "balance" / "runs").glob("*.h5")):
+            shutil.copy(path, live / "balance" / "runs" / path.name)
+        arrived = _wait(lambda: np.isfinite(_value(out, 90.0, 0.0)) and np.isfinite(_value(out, 0.0, 0.0)), LATENCY_LIMIT_S)
+    finally:
+        stop.set()
+        thread.join(timeout=30)
+    assert arrived < LATENCY_LIMIT_S
+    assert not thread.is_alive() and not lines

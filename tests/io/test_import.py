@@ -284,3 +284,40 @@ def test_psp_stacks_equal_single_frames(tmp_path, capsys):
     capsys.readouterr()
     assert main(["check", "--raw", str(raw)]) == 0
     assert "2 dark, 4 wind-off, 4 wind-on stacks" in capsys.readouterr().out
+
+
+def _drop_column(path: Path, name: str, delimiter: str) -> None:
+    lines = path.read_text().splitlines()
+    header = next(k for k, line in enumerate(lines) if line.split(delimiter)[:2] in (["time_s", "B1"], ["X_Value", "B1"]))
+    j = lines[header].split(delimiter).index(name)
+    lines[header:] = [delimiter.join(c for i, c in enumerate(line.split(delimiter)) if i != j) for line in lines[header:]]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _drop_property(path: Path, name: str) -> None:
+    path.write_text("\n".join(line for line in path.read_text().splitlines() if not (line.startswith(f"# {name}:") or line.startswith(f"{name}\t"))) + "\n")
+
+
+@pytest.mark.parametrize("source", ["csv", "lvm"])
+def test_bad_text_files_are_refused_one_line_each(source, campaign, tmp_path, capsys):
+    raw, _ = campaign
+    export, channels, q_channel = EXPORTS[source]
+    lab = tmp_path / "lab"
+    export(raw, lab)
+    files = sorted(lab.glob(f"*.{source}"))
+    delimiter = "," if source == "csv" else "\t"
+    _drop_column(files[0], "B6", delimiter)  # a missing channel
+    _drop_property(files[1], "run_id")  # a property the map names but the file lacks
+    files[2].write_bytes(b"\xff\xfe\x00 binary, not text \x00" * 50)  # an unreadable file
+    mapping = tmp_path / "map.toml"
+    mapping.write_text(_map(source, channels, q_channel))
+    capsys.readouterr()
+    status = main(["import", "--map", str(mapping), "--into", str(_empty_campaign(raw, tmp_path / "imported")), str(lab)])
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert status == 1 and "Traceback" not in captured.err
+    assert len(lines) == 3, lines
+    assert files[0].name in lines[0] and "'B6' is not in the file" in lines[0]
+    assert files[1].name in lines[1] and "run_id" in lines[1]
+    assert files[2].name in lines[2]
+    assert "26 files read, 23 runs written" in captured.out

@@ -32,7 +32,8 @@ def _statuses(out):
 def campaign_run(small_full_campaign, tmp_path_factory):
     out = tmp_path_factory.mktemp("all_out")
     kick = out.parent / "kick.toml"
-    shutil.copy(KICK, kick)
+    # The paper's kick with a 2 x 3 sweep: the default sweep (264 flights) adds nothing here.
+    kick.write_text(KICK.read_text() + "\n[sweep]\nspins_rev_s = [0.25, 2.0]\nrolls_deg = [0.0, 120.0, 240.0]\n")
     return out, kick
 
 
