@@ -27,7 +27,7 @@ from __future__ import annotations
 import signal
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable
@@ -190,8 +190,7 @@ def update(raw_dir: Path, out_dir: Path, state: WatchState, cache: RunCache, *, 
     if changed or waiting != state.waiting:
         state.waiting = waiting
         live = LiveStatus(started, tuple(state.arrived), tuple(state.waiting), tuple(state.rejected))
-        spec = qa_spec(raw_dir, out_dir)
-        execute(type(spec)(spec.stage, spec.inputs, spec.parameters, lambda: run_qa(raw_dir, out_dir, live=live)), out_dir)
+        execute(replace(qa_spec(raw_dir, out_dir), run=lambda: run_qa(raw_dir, out_dir, live=live)), out_dir)
         state.updates += 1
     return changed
 
