@@ -14,8 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .balance.bridge import clipped_sample_count
-from .balance.campaign import loadings_path, resolve_calibration
+from .balance.campaign import clipped_samples, loadings_path, resolve_calibration, same_attitude
 from .config import PspParameters
 from .errors import PipelineError, RawDataError
 from .io import find_balance_logs, read_balance_log, read_calibration, read_campaign
@@ -41,10 +40,7 @@ def _logs(raw_dir: Path, result: CheckResult):
             result.problems.append(f"{path}: run_id {log.run_id!r} already used by {seen[log.run_id].name}")
             continue
         seen[log.run_id] = path
-        if log.signal == "counts":
-            clipped = clipped_sample_count(log.counts, log.adc_bits)
-        else:
-            clipped = int(np.count_nonzero(np.abs(log.outputs_mvv) >= log.clip_mv_v * (1 - 1e-12)))
+        clipped = clipped_samples(log)
         if clipped:
             result.problems.append(f"{path}: {clipped} clipped samples (A/D at its rail); the run would be rejected")
         if log.kind == "wind_on" and not np.mean(log.q_pa) > 0:
@@ -67,7 +63,7 @@ def _logs(raw_dir: Path, result: CheckResult):
             result.problems.append(f"{log.path}: its wind-off run {log.wind_off_run!r} is not in the campaign (or could not be read)")
         elif off.kind != "wind_off":
             result.problems.append(f"{log.path}: its wind-off run {log.wind_off_run!r} is a {off.kind} acquisition")
-        elif abs(off.alpha_deg - log.alpha_deg) > 1e-3 or abs((off.sigma_deg - log.sigma_deg + 180) % 360 - 180) > 1e-3:
+        elif not same_attitude(off, log):
             result.problems.append(f"{log.path}: its wind-off run {off.run_id} is at alpha {off.alpha_deg:g}, sigma {off.sigma_deg:g}, not {log.alpha_deg:g}, {log.sigma_deg:g}")
         else:
             paired += 1

@@ -200,7 +200,9 @@ def watch(raw_dir, out_dir, *, poll_s: float = 0.5, settle_s: float = 1.0, polli
     """Reduce what is in ``raw_dir``, then every file that completes, until ``stop`` is set.
 
     Returns the final :class:`WatchState`. SIGINT and SIGTERM (in the main thread) set
-    ``stop``; the scan in hand finishes, its products written, before the loop ends.
+    ``stop``; the scan in hand finishes, its products written, before the loop ends. Run it
+    in a process of its own (as the command does): netCDF and HDF5 are not safe to call
+    from two threads at once, so nothing else in the process may read products meanwhile.
     """
     from watchdog.events import FileSystemEventHandler
     from watchdog.observers import Observer

@@ -156,25 +156,25 @@ def test_a_restart_reduces_nothing_twice(session):
 
 
 def test_the_polling_observer_works_too(tmp_path):
-    """``--poll`` (network file systems): watchdog's polling observer, in a thread here."""
-    import threading
-
-    from pipeline.watch import watch
-
+    """``--poll`` (network file systems): watchdog's polling observer. In its own process,
+    as in use: netCDF and HDF5 must not be called from two threads of one process."""
     source = tmp_path / "source"
     write_demo_campaign(source, BalanceDemoSettings(alpha_deg=(0.0, 90.0), sigma_deg=(0.0,), wind_on_s=2.0, wind_off_s=1.0, no_load_s=1.0, settle_s=2.0, seed=5), psp=None)
     live, out = tmp_path / "live", tmp_path / "out"
     shutil.copytree(source, live, ignore=shutil.ignore_patterns("*.h5"))
     (live / "balance" / "runs").mkdir(exist_ok=True)
-    stop, lines = threading.Event(), []
-    thread = threading.Thread(target=watch, args=(live, out), kwargs={"poll_s": 0.25, "settle_s": 0.5, "polling": True, "plots": False, "stop": stop, "emit_problem": lines.append, "emit_status": lambda line: None})
-    thread.start()
+    watcher = subprocess.Popen(
+        [sys.executable, "-m", "pipeline", "watch", "--raw", str(live), "--out", str(out), "--poll", "--settle", "0.5", "--poll-interval", "0.25", "--no-plots"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
     try:
         for path in sorted((source / "balance" / "runs").glob("*.h5")):
             shutil.copy(path, live / "balance" / "runs" / path.name)
         arrived = _wait(lambda: np.isfinite(_value(out, 90.0, 0.0)) and np.isfinite(_value(out, 0.0, 0.0)), LATENCY_LIMIT_S)
+        watcher.send_signal(signal.SIGTERM)
+        _, stderr = watcher.communicate(timeout=60)
     finally:
-        stop.set()
-        thread.join(timeout=30)
+        if watcher.poll() is None:
+            watcher.kill()
     assert arrived < LATENCY_LIMIT_S
-    assert not thread.is_alive() and not lines
+    assert watcher.returncode == 0 and not stderr.strip(), stderr

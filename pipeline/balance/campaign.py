@@ -10,7 +10,6 @@ outcomes in job order, so a parallel run is the serial run.
 
 from __future__ import annotations
 
-import hashlib
 import sys
 from dataclasses import dataclass, replace
 from functools import partial
@@ -23,6 +22,7 @@ from ..errors import RawDataError
 from ..io import find_balance_logs, read_balance_log, read_balance_log_header, read_balance_log_identity
 from ..io.balance_log import BalanceLog
 from ..io.loadings import Loadings, read_loadings
+from ..io.run_cache import cache_key, file_identity
 from ..parallel import parallel_map
 from .air import air_density, reynolds_number
 from .axes import tunnel_to_wind_loads
@@ -129,6 +129,18 @@ class ElectricalZero:
 UNKNOWN_RESOLUTION_MVV = 1e-6
 
 
+def clipped_samples(log: BalanceLog) -> int:
+    """Samples at the converter's limit: counts at either rail, outputs at ``clip_mv_v``."""
+    if log.signal == "counts":
+        return clipped_sample_count(log.counts, log.adc_bits)
+    return int(np.count_nonzero(np.abs(log.outputs_mvv) >= log.clip_mv_v * (1.0 - 1e-12)))
+
+
+def same_attitude(a: BalanceLog, b: BalanceLog, *, tolerance_deg: float = 1e-3) -> bool:
+    """Whether two acquisitions are at one attitude (sigma compared on the circle)."""
+    return abs(a.alpha_deg - b.alpha_deg) <= tolerance_deg and abs((a.sigma_deg - b.sigma_deg + 180) % 360 - 180) <= tolerance_deg
+
+
 def log_outputs(log: BalanceLog, parameters: ReductionParameters):
     """A log's bridge outputs [mV/V] with spikes replaced, and the spike count.
 
@@ -141,12 +153,11 @@ def log_outputs(log: BalanceLog, parameters: ReductionParameters):
     RawDataError
         A sample at the A/D rail (counts at +-2**15, outputs at ``clip_mv_v``): rejected.
     """
+    n_clipped = clipped_samples(log)
     if log.signal == "counts":
-        n_clipped = clipped_sample_count(log.counts, log.adc_bits)
         outputs = counts_to_mvv(log.counts, adc_bits=log.adc_bits, adc_range_v=log.adc_range_v, gain=log.gain, excitation_v=log.excitation_v)
     else:
         outputs = log.outputs_mvv
-        n_clipped = int(np.count_nonzero(np.abs(outputs) >= log.clip_mv_v * (1.0 - 1e-12)))
     if n_clipped:
         raise RawDataError(log.path, f"{n_clipped} clipped samples (A/D at its rail); run rejected")
     if log.adc_bits and np.all(np.isfinite(log.gain)) and np.isfinite(log.adc_range_v) and np.isfinite(log.excitation_v):
@@ -262,7 +273,7 @@ def reduce_wind_on(job: WindOnJob) -> RunOutcome:
         if job.tare is None:
             raise RawDataError(header.path, f"{job.tare_problem}; run rejected")
         off = job.wind_off
-        if abs(off.alpha_deg - header.alpha_deg) > 1e-3 or abs((off.sigma_deg - header.sigma_deg + 180) % 360 - 180) > 1e-3:
+        if not same_attitude(off, header):
             raise RawDataError(header.path, f"its wind-off run {header.wind_off_run} is at another attitude; run rejected")
         log = read_balance_log(header.path, header)
         result, spikes = _loaded_record(log, job.zero, job.calibration, job.parameters)
@@ -322,24 +333,10 @@ def _progress(desc):
     return lambda iterable, total=None: tqdm(iterable, total=total, disable=None, file=sys.stderr, leave=False, desc=desc, unit="run")
 
 
-def _identity(path: Path) -> str:
-    stat = path.stat()
-    return f"{path.name}:{stat.st_size}:{stat.st_mtime_ns}"
-
-
 def _calibration_key(calibration: BalanceCalibration) -> bytes:
     parts = [calibration.form, calibration.max_iterations, calibration.tolerance, calibration.misalignment_deg]
     arrays = [calibration.capacity, calibration.model_centre_m] + [a for a in (calibration.c1, calibration.c2, calibration.k1, calibration.k2) if a is not None]
     return repr(parts).encode() + b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in arrays)
-
-
-def _job_key(kind: str, *parts) -> str:
-    from .. import __version__
-
-    digest = hashlib.sha256(f"{kind}:{__version__}".encode())
-    for part in parts:
-        digest.update(part if isinstance(part, bytes) else repr(part).encode())
-    return digest.hexdigest()
 
 
 def _cached_map(function, jobs, keys, cache, *, workers, desc):
@@ -407,7 +404,7 @@ def reduce_balance_campaign(
 
     zero_ids, zero_times, zero_outputs = [], [], []
     no_loads = sorted((h for h in headers.values() if h.kind == "no_load"), key=lambda h: h.start_s)
-    zero_keys = [_job_key("zero", _identity(h.path), parameters) for h in no_loads]
+    zero_keys = [cache_key("zero", file_identity(h.path), parameters) for h in no_loads]
     for header, outcome in zip(no_loads, _cached_map(partial(reduce_zero, parameters=parameters), no_loads, zero_keys, cache, workers=1, desc="no-load zeros")):
         if outcome.failure:
             failures.append(outcome.failure)
@@ -424,7 +421,7 @@ def reduce_balance_campaign(
     tare_jobs = [TareJob(headers[run_id], zero, calibration, parameters) for run_id in needed]
     calibration_key = _calibration_key(calibration)
     tare_keys = [
-        _job_key("tare", _identity(j.header.path), zero.at(j.header.mid_time_s).tobytes(), calibration_key, parameters) for j in tare_jobs
+        cache_key("tare", file_identity(j.header.path), zero.at(j.header.mid_time_s).tobytes(), calibration_key, parameters) for j in tare_jobs
     ]
     tares: dict[str, WindOffTare] = {}
     for run_id, outcome in zip(needed, _cached_map(reduce_tare, tare_jobs, tare_keys, cache, workers=workers, desc="wind-off tares")):
@@ -450,8 +447,8 @@ def reduce_balance_campaign(
         for h in wind_on
     ]
     wind_on_keys = [
-        _job_key(
-            "wind_on", _identity(j.header.path), None if j.wind_off is None else (_identity(j.wind_off.path), j.wind_off.alpha_deg, j.wind_off.sigma_deg),
+        cache_key(
+            "wind_on", file_identity(j.header.path), None if j.wind_off is None else (file_identity(j.wind_off.path), j.wind_off.alpha_deg, j.wind_off.sigma_deg),
             b"" if j.tare is None else j.tare.mean.tobytes() + j.tare.standard_error.tobytes(), j.tare_problem,
             zero.at(j.header.mid_time_s).tobytes(), zero.extrapolated(j.header.mid_time_s), calibration_key, parameters, j.model, j.want_spectrum,
         )

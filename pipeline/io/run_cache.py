@@ -9,12 +9,31 @@ are the pipeline's own (written atomically, pickled), never a lab's.
 
 from __future__ import annotations
 
+import hashlib
 import pickle
 from pathlib import Path
 
 from .atomic import write_bytes_atomic
 
 CACHE_FOLDER = ".run-cache"
+
+
+def file_identity(path) -> str:
+    """A file as a cache key sees it: name, size and modification time (no read needed)."""
+    path = Path(path)
+    stat = path.stat()
+    return f"{path.name}:{stat.st_size}:{stat.st_mtime_ns}"
+
+
+def cache_key(kind: str, *parts) -> str:
+    """One SHA-256 over the software version, a job kind and the job's inputs (bytes, or
+    anything with a stable ``repr``)."""
+    from .. import __version__
+
+    digest = hashlib.sha256(f"{kind}:{__version__}".encode())
+    for part in parts:
+        digest.update(part if isinstance(part, bytes) else repr(part).encode())
+    return digest.hexdigest()
 
 
 class RunCache:

@@ -14,6 +14,7 @@ from ..errors import RawDataError
 from ..io.campaign import read_campaign
 from ..io.figures import save_figure
 from ..io.netcdf import write_dataset_atomic
+from ..io.run_cache import cache_key, file_identity
 from ..io.psp import find_conditions, mean_stack, read_condition_meta, read_markers, read_paint_calibration
 from ..provenance import cf_global_attrs, input_hashes, provenance_attrs
 from ..psp.calibration import CalibrationFitError, fit_paint_calibration
@@ -51,16 +52,8 @@ def _condition_inputs(meta, shape):
 
 
 def _condition_key(folder: Path, shared_inputs, parameters: PspParameters) -> str:
-    import hashlib
-
-    from .. import __version__
-
-    digest = hashlib.sha256(f"psp:{__version__}:{parameters.as_dict()}".encode())
-    for path in sorted([*shared_inputs, *folder.rglob("*")]):
-        if path.is_file():
-            stat = path.stat()
-            digest.update(f"{path}:{stat.st_size}:{stat.st_mtime_ns}".encode())
-    return digest.hexdigest()
+    files = sorted(p for p in [*shared_inputs, *folder.rglob("*")] if p.is_file())
+    return cache_key("psp", parameters.as_dict(), [(str(p.parent), file_identity(p)) for p in files])
 
 
 def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), plots: bool = True, conditions=None, cache=None) -> StageReport:
