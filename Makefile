@@ -57,10 +57,11 @@ test: $(STAMP)
 reliability: $(STAMP)
 	RELIABILITY_DOC=docs/reliability.md $(PY) -m pytest -q tests/faults
 
-benchmark: demo
-	$(PY) benchmarks/bench_tables.py --raw $(RAW)
-	$(PY) benchmarks/bench_psp.py --raw $(RAW)
+# Every stage beside its floor (time, peak memory, ratio) from one run, then the details.
+benchmark: tables
+	$(PY) benchmarks/bench_stages.py --raw $(RAW)
 	$(PY) benchmarks/bench_trajectory.py --tables $(OUT)/tables/coefficients.nc
+	$(PY) benchmarks/bench_psp.py --raw $(RAW)
 
 clean:
 	rm -rf $(OUT)

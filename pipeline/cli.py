@@ -98,20 +98,23 @@ def _cmd_tables(args) -> int:
     from .stages.all import tables_spec
 
     raw = _campaign_folder(args.raw)
-    return _run_one(args.out, lambda: tables_spec(raw, args.out, plots=not args.no_plots))
+    return _run_one(args.out, lambda: tables_spec(raw, args.out, plots=not args.no_plots, workers=args.workers, scheduler=args.scheduler))
 
 
 def _cmd_psp(args) -> int:
     from .stages.all import psp_spec
 
     raw = _campaign_folder(args.raw)
-    return _run_one(args.out, lambda: psp_spec(raw, args.out, plots=not args.no_plots))
+    return _run_one(args.out, lambda: psp_spec(raw, args.out, plots=not args.no_plots, workers=args.workers, scheduler=args.scheduler))
 
 
 def _cmd_trajectory(args) -> int:
-    from .stages.all import trajectory_spec
+    from .stages.all import kicks_spec, trajectory_spec
 
-    return _run_one(args.out, lambda: trajectory_spec(args.tables, args.kick, args.out, plots=args.plots, sweep=args.sweep, workers=args.workers))
+    if args.kicks:
+        return _run_one(args.out, lambda: kicks_spec(args.tables, args.kicks, args.out, kick_path=args.kick, workers=args.workers, scheduler=args.scheduler))
+    kick = args.kick or "kicks/paper-fig10.toml"
+    return _run_one(args.out, lambda: trajectory_spec(args.tables, kick, args.out, plots=args.plots, sweep=args.sweep, workers=args.workers, scheduler=args.scheduler))
 
 
 def _cmd_qa(args) -> int:
@@ -190,6 +193,12 @@ def _cmd_info(args) -> int:
     return EXIT_OK
 
 
+def _with_engine(parser):
+    parser.add_argument("--workers", type=int, default=None, metavar="N", help="local processes (default: every core; 1 for serial), or the workers of --scheduler local")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running dask.distributed scheduler (tcp://host:8786), or 'local' for a LocalCluster")
+    return parser
+
+
 def _with_raw_and_out(parser):
     parser.add_argument("--raw", default="raw", help="campaign folder (default raw)")
     parser.add_argument("--out", default="processed", help="products folder (default processed)")
@@ -213,15 +222,18 @@ def build_parser() -> argparse.ArgumentParser:
     ):
         stage = _with_raw_and_out(sub.add_parser(name, help=help_text))
         stage.add_argument("--no-plots", action="store_true", help="write the products only, no QA figures")
+        if name != "calibrate":
+            _with_engine(stage)
         stage.set_defaults(func=func)
 
     traj = sub.add_parser("trajectory", help="a kick file and the coefficient table -> a six-degree-of-freedom flight")
     traj.add_argument("--tables", default="processed/tables/coefficients.nc", help="coefficient table (NetCDF)")
-    traj.add_argument("--kick", default="kicks/paper-fig10.toml", help="kick file (TOML)")
+    traj.add_argument("--kick", default=None, help="kick file (TOML; default kicks/paper-fig10.toml); with --kicks, the defaults of missing columns")
+    traj.add_argument("--kicks", default=None, metavar="FILE.csv", help="many kicks, one per row -> OUT/trajectory/<stem>.nc")
     traj.add_argument("--out", default="processed", help="products folder (default processed)")
     traj.add_argument("--plots", action="store_true", help="also write the flight figures to OUT/qa")
     traj.add_argument("--sweep", action="store_true", help="also run the spin-rate x roll-angle sweep")
-    traj.add_argument("--workers", type=int, default=None, help="processes for the sweep (default: all cores)")
+    _with_engine(traj)
     traj.set_defaults(func=_cmd_trajectory)
     qa = _with_raw_and_out(sub.add_parser("qa", help="the QA report processed/qa/index.html from the products"))
     qa.set_defaults(func=_cmd_qa)

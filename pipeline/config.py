@@ -562,6 +562,94 @@ def kick_from_mapping(doc: Mapping[str, Any], where=None) -> KickConfig:
     return KickConfig(name=name, **parts)
 
 
+#: Columns of a ``--kicks`` table (interfaces.md "Many kicks") and the kick key each is.
+KICK_COLUMNS = {
+    "x_m": ("initial", "position_m", 0), "y_m": ("initial", "position_m", 1), "z_m": ("initial", "position_m", 2),
+    **{key: ("initial", key, None) for key in (
+        "speed_mps", "elevation_deg", "azimuth_deg", "spin_rev_s", "spin_elevation_deg",
+        "spin_azimuth_deg", "yaw_deg", "pitch_deg", "roll_deg")},
+    **{key: ("ball", key, None) for key in ("mass_kg", "inertia_longitudinal_kg_m2", "inertia_transverse_kg_m2")},
+    "density_kg_m3": ("air", "density_kg_m3", None), "gravity_mps2": ("air", "gravity_mps2", None),
+    "wind_x_mps": ("air", "wind_mps", 0), "wind_y_mps": ("air", "wind_mps", 1), "wind_z_mps": ("air", "wind_mps", 2),
+}
+
+
+@dataclass(frozen=True)
+class KickTable:
+    """The rows of a ``--kicks`` table, validated.
+
+    Attributes
+    ----------
+    names : tuple of str
+        One per row (``kick-<row>`` where the table has no ``name`` column).
+    columns : dict of str to (n,) ndarray
+        The numeric columns given (NaN in a row that is not valid).
+    valid : (n,) ndarray of bool
+    problems : tuple of str
+        One line per invalid row, naming the row and the reason.
+    """
+
+    names: tuple[str, ...]
+    columns: dict
+    valid: np.ndarray
+    problems: tuple[str, ...]
+
+
+def kick_table_from_rows(header, rows, where) -> KickTable:
+    """Validate a ``--kicks`` table: header names, then every cell of every row.
+
+    An unknown or repeated column stops the table (``ConfigError``); a bad cell makes its
+    row invalid, with one line, and the other rows stand.
+    """
+    header = [h.strip() for h in header]
+    unknown = [h for h in header if h != "name" and h not in KICK_COLUMNS]
+    if unknown:
+        raise ConfigError(where, f"unknown column '{unknown[0]}' (known: name, {', '.join(KICK_COLUMNS)})")
+    if len(set(header)) != len(header):
+        raise ConfigError(where, "a column is named twice")
+    if not rows:
+        raise ConfigError(where, "holds no kicks (a header and no rows)")
+    numeric = [h for h in header if h != "name"]
+    n = len(rows)
+    columns = {h: np.full(n, np.nan) for h in numeric}
+    valid = np.ones(n, dtype=bool)
+    names, problems = [], []
+    for k, row in enumerate(rows):
+        label = f"row {k + 2}"  # the header is line 1
+        cells = dict(zip(header, (c.strip() for c in row)))
+        name = cells.get("name") or f"kick-{k + 1}"
+        names.append(name)
+        reason = None
+        if len(row) != len(header):
+            reason = f"has {len(row)} cells, the header {len(header)}"
+        for key in numeric:
+            if reason:
+                break
+            text = cells[key]
+            try:
+                value = float(text)
+            except ValueError:
+                reason = f"'{key}' = '{text}' is not a number"
+                break
+            kick_key = KICK_COLUMNS[key][1]
+            low, high = _KICK_RANGES.get(kick_key, (-math.inf, math.inf))
+            if not math.isfinite(value) or not low <= value <= high:
+                reason = f"'{key}' = {text} is outside [{low:g}, {high:g}]"
+                break
+            columns[key][k] = value
+        if reason is None:
+            i_l = columns.get("inertia_longitudinal_kg_m2", np.full(n, BallProperties.inertia_longitudinal_kg_m2))[k]
+            i_t = columns.get("inertia_transverse_kg_m2", np.full(n, BallProperties.inertia_transverse_kg_m2))[k]
+            if i_l > 2 * i_t:
+                reason = "inertias violate the triangle inequality (I_L > 2 I_T)"
+        if reason is not None:
+            valid[k] = False
+            for column in columns.values():
+                column[k] = np.nan
+            problems.append(f"{where}: {label} ({name}): {reason}")
+    return KickTable(tuple(names), columns, valid, tuple(problems))
+
+
 @dataclass(frozen=True)
 class PspParameters:
     """Tunable choices of the PSP reduction, recorded in every product.

@@ -60,7 +60,7 @@ def replace_spikes(signal, *, threshold=8.0, window=5, floor=1.0):
         Rejection threshold [robust standard deviations].
     window : int
         Neighbourhood in which only the largest residual may be a spike [samples].
-    floor : float
+    floor : float or (k,) array_like
         Smallest robust standard deviation used, in the signal's unit (one count keeps a
         quantised, almost constant record from flagging every step).
 
@@ -72,12 +72,15 @@ def replace_spikes(signal, *, threshold=8.0, window=5, floor=1.0):
     x = np.asarray(signal, dtype=float)
     if x.ndim == 1:
         x = x[:, None]
-    predicted = x.copy()
-    predicted[2:-2] = (-x[:-4] + 4.0 * x[1:-3] + 4.0 * x[3:-1] - x[4:]) / 6.0
-    residual = np.abs(x - predicted)
-    mad = np.median(np.abs(residual - np.median(residual, axis=0)), axis=0)
-    scale = np.maximum(1.4826 * mad, floor)
-    peak = maximum_filter1d(residual, size=window, axis=0, mode="nearest")
+    # Channels as rows: the medians and the running maximum run along contiguous memory.
+    xt = np.ascontiguousarray(x.T)
+    predicted = xt.copy()
+    predicted[:, 2:-2] = (-xt[:, :-4] + 4.0 * xt[:, 1:-3] + 4.0 * xt[:, 3:-1] - xt[:, 4:]) / 6.0
+    residual = np.abs(xt - predicted)
+    centre = np.median(residual, axis=1, keepdims=True)
+    mad = np.median(np.abs(residual - centre), axis=1, keepdims=True)
+    scale = np.maximum(1.4826 * mad, np.reshape(floor, (-1, 1)) if np.ndim(floor) else floor)
+    peak = maximum_filter1d(residual, size=window, axis=1, mode="nearest")
     mask = (residual > threshold * scale) & (residual >= peak)
-    cleaned = np.where(mask, predicted, x)
-    return cleaned, mask
+    cleaned = np.where(mask, predicted, xt)
+    return cleaned.T, mask.T

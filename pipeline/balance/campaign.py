@@ -26,6 +26,7 @@ from ..io.run_cache import cache_key, file_identity
 from ..parallel import parallel_map
 from .air import air_density, reynolds_number
 from .axes import tunnel_to_wind_loads
+from .statistics import welch_psd
 from .bridge import clipped_sample_count, counts_to_mvv
 from .calibration_fit import (
     CalibrationCheck,
@@ -250,10 +251,8 @@ class RunOutcome:
 
 
 def _spectrum(loads, fs, run_id):
-    from scipy import signal  # only the one run whose spectrum is kept needs it
-
     wind = tunnel_to_wind_loads(loads)
-    freq, psd = signal.welch(wind, fs=fs, nperseg=min(4096, wind.shape[0]), axis=0, detrend="constant")
+    freq, psd = welch_psd(wind, fs, nperseg=min(4096, wind.shape[0]))
     return {"frequency_hz": freq, "psd": psd.T, "run_id": run_id}
 
 
@@ -339,20 +338,20 @@ def _calibration_key(calibration: BalanceCalibration) -> bytes:
     return repr(parts).encode() + b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in arrays)
 
 
-def _cached_map(function, jobs, keys, cache, *, workers, desc):
+def _cached_map(function, jobs, keys, cache, *, workers, desc, scheduler=None):
     """``parallel_map`` of the jobs the cache does not already hold (all of them without one)."""
     if cache is None:
-        return parallel_map(function, jobs, workers=workers, chunksize=4, progress=_progress(desc))
+        return parallel_map(function, jobs, workers=workers, scheduler=scheduler, chunksize=4, progress=_progress(desc))
     results = [cache.get(key) for key in keys]
     todo = [k for k, r in enumerate(results) if r is None]
-    for k, outcome in zip(todo, parallel_map(function, [jobs[k] for k in todo], workers=workers, chunksize=4, progress=_progress(desc))):
+    for k, outcome in zip(todo, parallel_map(function, [jobs[k] for k in todo], workers=workers, scheduler=scheduler, chunksize=4, progress=_progress(desc))):
         results[k] = outcome
         cache.put(keys[k], outcome)
     return results
 
 
 def reduce_balance_campaign(
-    raw_dir, campaign: CampaignConfig, calibration: BalanceCalibration, parameters: ReductionParameters, *, workers=None, logs=None, cache=None
+    raw_dir, campaign: CampaignConfig, calibration: BalanceCalibration, parameters: ReductionParameters, *, workers=None, scheduler=None, logs=None, cache=None
 ) -> CampaignReduction:
     """Reduce every balance log of a campaign with a forward or inverse ``calibration``.
 
@@ -424,7 +423,7 @@ def reduce_balance_campaign(
         cache_key("tare", file_identity(j.header.path), zero.at(j.header.mid_time_s).tobytes(), calibration_key, parameters) for j in tare_jobs
     ]
     tares: dict[str, WindOffTare] = {}
-    for run_id, outcome in zip(needed, _cached_map(reduce_tare, tare_jobs, tare_keys, cache, workers=workers, desc="wind-off tares")):
+    for run_id, outcome in zip(needed, _cached_map(reduce_tare, tare_jobs, tare_keys, cache, workers=workers, scheduler=scheduler, desc="wind-off tares")):
         if outcome.failure:
             failures.append(outcome.failure)
             problems[run_id] = f"its wind-off run {run_id} was rejected"
@@ -455,7 +454,7 @@ def reduce_balance_campaign(
         for j in jobs
     ]
     spectrum = None
-    for outcome in _cached_map(reduce_wind_on, jobs, wind_on_keys, cache, workers=workers, desc="wind-on runs"):
+    for outcome in _cached_map(reduce_wind_on, jobs, wind_on_keys, cache, workers=workers, scheduler=scheduler, desc="wind-on runs"):
         records.append(outcome.record)
         if outcome.failure:
             failures.append(outcome.failure)

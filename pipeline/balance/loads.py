@@ -80,33 +80,33 @@ def solve_balance_loads(outputs_mvv, c1, c2, *, max_iterations=50, tolerance=1e-
     LoadSolution
     """
     r = np.asarray(outputs_mvv, dtype=float)
-    c1_inv_t = np.linalg.inv(np.asarray(c1, dtype=float)).T
-    # C2 H(F) as the quadratic form F^T T_k F, T_k upper-triangular: two dense matmuls are
-    # several times faster than gathering the 21 products.
-    quad = np.zeros((6, 6, 6))
-    quad[:, _I, _J] = np.asarray(c2, dtype=float)
-    quad_flat = quad.transpose(1, 0, 2).reshape(6, 36)
-
-    def second_order(f):
-        flat = f.reshape(-1, 6)
-        return ((flat @ quad_flat).reshape(-1, 6, 6) @ flat[:, :, None]).reshape(f.shape)
-
-    loads = r @ c1_inv_t
-    converged = np.zeros(r.shape[:-1], dtype=bool)
+    shape = r.shape
+    c1_inv = np.linalg.inv(np.asarray(c1, dtype=float))
+    # On a (6, n) layout with C1^-1 applied once: F <- b - A H(F), b = C1^-1 r, A = C1^-1 C2.
+    # Each iteration is 21 row products and one (6, 21) x (21, n) product.
+    b_t = c1_inv @ r.reshape(-1, 6).T
+    a = c1_inv @ np.asarray(c2, dtype=float)
+    loads = b_t
+    products = np.empty((21, b_t.shape[1]))
+    step = np.zeros(b_t.shape[1])
     change = np.inf
     iterations = 0
+    rows = [(i, sum(6 - m for m in range(i))) for i in range(6)]  # row i's first product
     for iterations in range(1, max_iterations + 1):
         with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported, not warned
-            updated = (r - second_order(loads)) @ c1_inv_t
-        step = np.max(np.abs(updated - loads), axis=-1)
+            for i, first in rows:
+                np.multiply(loads[i], loads[i:], out=products[first:first + 6 - i])
+            updated = b_t - a @ products
+            step = np.abs(updated - loads).max(axis=0)
         loads = updated
-        converged = step < tolerance
-        change = float(np.max(step)) if step.size else 0.0
+        change = float(step.max()) if step.size else 0.0
         if not np.isfinite(change):
-            converged = np.zeros_like(converged)
             break
-        if np.all(converged):
+        if change < tolerance:
             break
+    converged = step < tolerance if np.isfinite(change) else np.zeros(b_t.shape[1], dtype=bool)
+    loads = np.ascontiguousarray(loads.T).reshape(shape)
+    converged = converged.reshape(shape[:-1])
     return LoadSolution(loads=loads, iterations=iterations, converged=converged, last_change=change)
 
 

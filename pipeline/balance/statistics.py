@@ -58,3 +58,41 @@ def ratio_mean_and_standard_error(numerator, denominator, *, batch_count=20):
     b_col = b if a.ndim == 1 else b[:, None]
     z = (a - ratio * b_col) / b_mean
     return ratio, batch_means_standard_error(z, batch_count=batch_count)
+
+
+def welch_psd(x, fs, *, nperseg):
+    """One-sided power spectral density by Welch's method (Hann window, half overlap).
+
+    The same estimate as ``scipy.signal.welch(x, fs, nperseg=nperseg, axis=0,
+    detrend="constant")``, here so the balance stage does not import ``scipy.signal``
+    (a second of start-up) for the one spectrum it keeps.
+
+    Parameters
+    ----------
+    x : (n, k) array_like
+        Records, one channel a column.
+    fs : float
+        Sample rate. [Hz]
+    nperseg : int, keyword-only
+        Samples per segment (at most ``n``).
+
+    Returns
+    -------
+    frequency : (nperseg // 2 + 1,) ndarray [Hz]
+    psd : (nperseg // 2 + 1, k) ndarray [unit^2 / Hz]
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    nperseg = min(int(nperseg), n)
+    step = nperseg - nperseg // 2
+    window = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(nperseg) / nperseg)  # periodic Hann
+    starts = np.arange(0, n - nperseg + 1, step)
+    segments = np.stack([x[s:s + nperseg] for s in starts])  # (m, nperseg, k)
+    segments = segments - segments.mean(axis=1, keepdims=True)
+    spectra = np.abs(np.fft.rfft(segments * window[None, :, None], axis=1)) ** 2
+    psd = spectra.mean(axis=0) / (fs * np.sum(window**2))
+    if nperseg % 2:
+        psd[1:] *= 2.0
+    else:
+        psd[1:-1] *= 2.0
+    return np.fft.rfftfreq(nperseg, 1.0 / fs), psd

@@ -54,7 +54,7 @@ def _existing(paths):
     return tuple(p for p in paths if p.is_file())
 
 
-def tables_spec(raw_dir, out_dir, *, plots=True, workers=None, parameters=ReductionParameters(), logs=None, cache=None) -> StageSpec:
+def tables_spec(raw_dir, out_dir, *, plots=True, workers=None, scheduler=None, parameters=ReductionParameters(), logs=None, cache=None) -> StageSpec:
     """The balance stage: campaign, calibration and every log (or the ``logs`` given)."""
     from .tables import run_tables
 
@@ -63,7 +63,7 @@ def tables_spec(raw_dir, out_dir, *, plots=True, workers=None, parameters=Reduct
     inputs = _existing([raw_dir / "campaign.toml", *_files(raw_dir / "balance", "*.toml"), *_files(raw_dir / "balance", "*.csv"), *logs])
     return StageSpec(
         "tables", inputs, {"reduction": parameters.as_dict(), "plots": plots},
-        lambda: run_tables(raw_dir, out_dir, parameters=parameters, plots=plots, workers=workers, logs=logs, cache=cache),
+        lambda: run_tables(raw_dir, out_dir, parameters=parameters, plots=plots, workers=workers, scheduler=scheduler, logs=logs, cache=cache),
     )
 
 
@@ -88,7 +88,7 @@ def has_calibration_work(raw_dir) -> bool:
     return calibration.form == "fit" or loadings_path(raw_dir, calibration).is_file()
 
 
-def psp_spec(raw_dir, out_dir, *, plots=True, parameters=PspParameters(), conditions=None, cache=None) -> StageSpec:
+def psp_spec(raw_dir, out_dir, *, plots=True, parameters=PspParameters(), conditions=None, cache=None, workers=None, scheduler=None) -> StageSpec:
     """The PSP stage: campaign and everything under ``psp/`` (or the ``conditions`` given)."""
     from .psp import run_psp
 
@@ -100,18 +100,31 @@ def psp_spec(raw_dir, out_dir, *, plots=True, parameters=PspParameters(), condit
     inputs = _existing([raw_dir / "campaign.toml", *files])
     return StageSpec(
         "psp", inputs, {"psp": parameters.as_dict(), "plots": plots},
-        lambda: run_psp(raw_dir, out_dir, parameters=parameters, plots=plots, conditions=conditions, cache=cache),
+        lambda: run_psp(raw_dir, out_dir, parameters=parameters, plots=plots, conditions=conditions, cache=cache, workers=workers, scheduler=scheduler),
     )
 
 
-def trajectory_spec(tables, kick_path, out_dir, *, plots=True, sweep=True, workers=None) -> StageSpec:
+def trajectory_spec(tables, kick_path, out_dir, *, plots=True, sweep=True, workers=None, scheduler=None) -> StageSpec:
     """One kick flown from a table (its record is per kick file, so kicks coexist)."""
     from .trajectory import run_trajectory
 
     tables, kick_path = Path(tables), Path(kick_path)
     return StageSpec(
         f"trajectory:{kick_path.stem}", _existing([tables, kick_path]), {"plots": plots, "sweep": sweep},
-        lambda: run_trajectory(tables, kick_path, out_dir, plots=plots, sweep=sweep, workers=workers),
+        lambda: run_trajectory(tables, kick_path, out_dir, plots=plots, sweep=sweep, workers=workers, scheduler=scheduler),
+    )
+
+
+def kicks_spec(tables, kicks_path, out_dir, *, kick_path=None, workers=None, scheduler=None) -> StageSpec:
+    """Every row of a ``--kicks`` table flown from a table (``kick_path`` gives the defaults)."""
+    from ..io.kick import read_kick
+    from .trajectory import run_kick_table
+
+    tables, kicks_path = Path(tables), Path(kicks_path)
+    inputs = _existing([tables, kicks_path, *([Path(kick_path)] if kick_path else [])])
+    return StageSpec(
+        f"kicks:{kicks_path.stem}", inputs, {},
+        lambda: run_kick_table(tables, kicks_path, out_dir, defaults=read_kick(kick_path) if kick_path else None, workers=workers, scheduler=scheduler),
     )
 
 

@@ -15,40 +15,12 @@ from ..io.campaign import read_campaign
 from ..io.figures import save_figure
 from ..io.netcdf import write_dataset_atomic
 from ..io.run_cache import cache_key, file_identity
-from ..io.psp import find_conditions, mean_stack, read_condition_meta, read_markers, read_paint_calibration
-from ..provenance import cf_global_attrs, input_hashes, provenance_attrs
+from ..io.psp import find_conditions, read_markers, read_paint_calibration
+from ..parallel import parallel_map
+from ..provenance import provenance_attrs
 from ..psp.calibration import CalibrationFitError, fit_paint_calibration
-from ..psp.geometry import Pose
-from ..psp.products import condition_dataset
-from ..psp.reduce import ConditionError, ConditionInputs, reduce_condition
+from ..psp.campaign import ConditionJob, reduce_condition_job
 from .report import StageReport
-
-
-def _condition_inputs(meta, shape):
-    dark = mean_stack(meta.frames["dark"], shape=shape).mean if meta.frames["dark"] else np.zeros(shape)
-    off = mean_stack(meta.frames["off"], shape=shape)
-    on = mean_stack(meta.frames["on"], shape=shape)
-    xy = np.array([[t.x_px, t.y_px] for t in meta.taps]).reshape(-1, 2)
-    h, w = shape
-    outside = [t.name for t in meta.taps if not (0 <= t.x_px < w and 0 <= t.y_px < h)]
-    if outside:
-        raise RawDataError(meta.folder / "meta.toml", f"taps outside the {w}x{h} image: {', '.join(outside)}")
-    return ConditionInputs(
-        dark=dark,
-        off=off.mean,
-        on=on.mean,
-        off_max=off.maximum,
-        on_max=on.maximum,
-        nominal_pose=Pose(np.array(meta.rvec), np.array(meta.tvec_m)) if meta.rvec is not None else None,
-        p_static_pa=meta.p_static_pa,
-        q_pa=meta.q_pa,
-        p_wind_off_pa=meta.p_wind_off_pa,
-        t_wind_off_k=meta.t_surface_wind_off_k,
-        t_wind_on_k=meta.t_surface_wind_on_k,
-        taps_xy_px=xy,
-        taps_p_pa=np.array([t.p_pa for t in meta.taps]),
-        flat=mean_stack(meta.frames["flat"], shape=shape).mean if meta.frames["flat"] else None,
-    )
 
 
 def _condition_key(folder: Path, shared_inputs, parameters: PspParameters) -> str:
@@ -56,7 +28,7 @@ def _condition_key(folder: Path, shared_inputs, parameters: PspParameters) -> st
     return cache_key("psp", parameters.as_dict(), [(str(p.parent), file_identity(p)) for p in files])
 
 
-def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), plots: bool = True, conditions=None, cache=None) -> StageReport:
+def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), plots: bool = True, conditions=None, cache=None, workers=None, scheduler=None) -> StageReport:
     """Reduce every PSP condition of a campaign (or the ``conditions`` folders given); a bad
     condition is reported and skipped. With a ``cache`` (:class:`~pipeline.io.run_cache.RunCache`)
     a condition whose files are unchanged is not reduced again."""
@@ -89,49 +61,28 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
         raise RawDataError(raw_dir / "psp" / "conditions", "no PSP condition folders")
     shared_inputs = [raw_dir / "campaign.toml", raw_dir / "psp" / "markers.csv", cal_path]
     datasets = {}
-    for folder in tqdm(folders, disable=None, file=sys.stderr, leave=False, desc="PSP conditions", unit="condition"):
+    jobs, keys = [], {}
+    for folder in folders:
         key = _condition_key(folder, shared_inputs, parameters) if cache is not None else None
         cached = cache.get(key) if cache is not None else None
         if cached is not None:
-            report.products.append(write_dataset_atomic(cached, out_dir / "psp" / f"{folder.name}.nc"))
-            datasets[folder.name] = cached
+            datasets[folder] = cached
             continue
-        try:
-            meta = read_condition_meta(folder)
-            inputs = _condition_inputs(meta, (cam.height_px, cam.width_px))
-            result = reduce_condition(inputs, camera_matrix, distortion, markers, semi_axes, calibration, parameters)
-        except (RawDataError, ConditionError) as exc:
-            # A raw-data error names its file (inside the condition's folder); a reduction
-            # failure is the condition's as a whole.
-            report.fail(str(exc) if isinstance(exc, RawDataError) else f"{folder}: {exc}")
+        keys[folder] = key
+        jobs.append(ConditionJob(folder, raw_dir, (cam.height_px, cam.width_px), camera_matrix, distortion, markers, semi_axes, calibration, parameters, tuple(shared_inputs)))
+    progress = lambda it, total=None: tqdm(it, total=total, disable=None, file=sys.stderr, leave=False, desc="PSP conditions", unit="condition")  # noqa: E731
+    # One condition per job; serial unless asked (a condition's images fill the memory
+    # bandwidth, and workers=None means every core).
+    for outcome in parallel_map(reduce_condition_job, jobs, workers=workers or 1, scheduler=scheduler, min_jobs=2, chunksize=1, progress=progress):
+        if outcome.failure is not None:
+            report.fail(outcome.failure)
             continue
-        ds = condition_dataset(
-            result,
-            condition_id=meta.id,
-            alpha_deg=meta.alpha_deg,
-            sigma_deg=meta.sigma_deg,
-            surface=meta.surface,
-            tap_names=[t.name for t in meta.taps],
-            taps_xy_px=inputs.taps_xy_px,
-            taps_p_pa=inputs.taps_p_pa,
-            calibration=calibration,
-            semi_axes_m=semi_axes,
-        )
-        hashes = input_hashes(shared_inputs + [folder / "meta.toml"] + meta.files, raw_dir)
-        ds.attrs.update(
-            {
-                **cf_global_attrs(
-                    f"Pressure coefficient from PSP, condition {meta.id} (alpha {meta.alpha_deg:g} deg, sigma {meta.sigma_deg:g} deg, {meta.surface})",
-                    "pressure-sensitive paint, ratio of registered wind-off and wind-on images, Stern-Volmer with A(T), B(T)",
-                    "raw-format.md, interfaces.md of the rugby-tunnel pipeline; the paper's Sect. 3",
-                ),
-                **provenance_attrs("psp", hashes, parameters.as_dict()),
-            }
-        )
-        report.products.append(write_dataset_atomic(ds, out_dir / "psp" / f"{meta.id}.nc"))
-        datasets[meta.id] = ds
+        datasets[outcome.folder] = outcome.dataset
         if cache is not None:
-            cache.put(key, ds)
+            cache.put(keys[outcome.folder], outcome.dataset)
+    datasets = {ds.attrs["condition"]: ds for _, ds in sorted(datasets.items())}
+    for name, ds in datasets.items():
+        report.products.append(write_dataset_atomic(ds, out_dir / "psp" / f"{name}.nc"))
     report.figures["conditions_processed"] = len(datasets)
     report.figures["conditions_failed"] = len(folders) - len(datasets)
     if datasets:

@@ -19,14 +19,14 @@ from ..tables import build_coefficient_table
 from .report import StageReport
 
 
-def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionParameters(), plots: bool = True, workers=None, logs=None, cache=None) -> StageReport:
+def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionParameters(), plots: bool = True, workers=None, scheduler=None, logs=None, cache=None) -> StageReport:
     """Run the balance stage on a campaign folder; see :mod:`pipeline.cli` for the command."""
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
     report = StageReport("tables")
     campaign = read_campaign(raw_dir)
     given = read_calibration(raw_dir)
     calibration = resolve_calibration(raw_dir, given).used
-    reduction = reduce_balance_campaign(raw_dir, campaign, calibration, parameters, workers=workers, logs=logs, cache=cache)
+    reduction = reduce_balance_campaign(raw_dir, campaign, calibration, parameters, workers=workers, scheduler=scheduler, logs=logs, cache=cache)
     for line in reduction.failures:
         report.fail(line)
     runs, planned = reduction.runs, reduction.planned_attitudes_deg

@@ -15,16 +15,17 @@ from tqdm import tqdm
 from ..config import KickConfig
 from ..errors import ConfigError, ProductError
 from ..io.figures import save_figure
-from ..io.kick import read_kick
+from ..io.kick import read_kick, read_kick_table
 from ..io.text import write_json_atomic, write_text_atomic
 from ..io.netcdf import read_dataset, write_dataset_atomic
 from ..provenance import cf_global_attrs, file_sha256, provenance_attrs
 from ..tables import validate_coefficient_table
 from ..trajectory.aerodynamics import CoefficientLookup
-from ..trajectory.batch import simulate_batch, spin_sweep_kicks
+from ..trajectory.batch import fly_kicks
 from ..trajectory.flight import FlightError, flight_dataset, flight_summary, simulate_flight
+from ..trajectory.integrator import kick_arrays
+from ..trajectory.products import INVALID_ROW, failure_lines, kick_table_dataset, spin_sweep
 from .report import StageReport
-
 
 
 def load_lookup(path, *, side_force=True) -> tuple[CoefficientLookup, xr.Dataset]:
@@ -54,76 +55,11 @@ def _flight_product(kick, lookup, hashes, label, kick_path):
     return result, ds
 
 
-def run_spin_sweep(
-    kick: KickConfig,
-    lookup: CoefficientLookup,
-    lookup_without_side_force: CoefficientLookup,
-    *,
-    workers=None,
-):
-    """Lateral deviation, range and hang time over spin rate x roll angle.
-
-    Every kick is flown twice, with the table as measured and with C_Y set to zero; the
-    difference is the seam side force's own share of the lateral deviation.
-
-    Returns
-    -------
-    (xarray.Dataset, list of str)
-        The sweep (NaN where a kick did not land) and one line per kick that failed.
-    """
-    spins, rolls = kick.sweep.spins_rev_s, kick.sweep.rolls_deg
-    kicks, grid = spin_sweep_kicks(kick, spins, rolls)
-    shape = (len(spins), len(rolls))
-
-    def fly(table_lookup, label):
-        progress = lambda it, total=None: tqdm(it, total=total or len(kicks), disable=None, file=sys.stderr, leave=False, desc=label)  # noqa: E731
-        return simulate_batch(kicks, table_lookup, workers=workers, progress=progress)
-
-    summaries = fly(lookup, "spin sweep")
-    without = fly(lookup_without_side_force, "spin sweep, C_Y = 0")
-    failures = [
-        f"spin sweep: kick at spin {spin:g} rev/s, roll {roll:g} deg ({label}): {s['error']}"
-        for label, runs in (("as measured", summaries), ("C_Y = 0", without))
-        for (spin, roll), s in zip(grid, runs)
-        if "error" in s
-    ]
-
-    def field(key, runs=summaries):
-        return np.array([s.get(key, np.nan) for s in runs], dtype=float).reshape(shape)
-
-    ds = xr.Dataset(
-        coords={
-            "spin_rate": ("spin_rate", np.asarray(spins, dtype=float), {"long_name": "initial spin rate", "units": "s-1", "comment": "revolutions per second"}),
-            "roll": ("roll", np.asarray(rolls, dtype=float), {"long_name": "initial roll angle Phi0", "units": "degree"}),
-        }
-    )
-    ds["lateral_deviation"] = (("spin_rate", "roll"), field("lateral_deviation_m"), {"long_name": "Y_E change from the kick point at landing", "units": "m"})
-    ds["range"] = (("spin_rate", "roll"), field("range_m"), {"long_name": "X_E change from the kick point at landing", "units": "m"})
-    ds["hang_time"] = (("spin_rate", "roll"), field("hang_time_s"), {"long_name": "time until the ball centre returns to Z_E = 0", "units": "s"})
-    ds["max_height"] = (("spin_rate", "roll"), field("max_height_m"), {"long_name": "largest height of the ball centre", "units": "m"})
-    ds["lateral_deviation_without_side_force"] = (
-        ("spin_rate", "roll"),
-        field("lateral_deviation_m", without),
-        {"long_name": "Y_E change at landing with C_Y set to zero", "units": "m"},
-    )
-    ds["seam_lateral_deviation"] = (
-        ("spin_rate", "roll"),
-        ds["lateral_deviation"].values - ds["lateral_deviation_without_side_force"].values,
-        {"long_name": "share of the lateral deviation due to the seam side force", "units": "m"},
-    )
-    with warnings.catch_warnings():  # a row whose kicks all failed is NaN, and reported
-        warnings.simplefilter("ignore", RuntimeWarning)
-        spread = np.nanstd(ds["lateral_deviation"].values, axis=1)
-    ds["lateral_deviation_std"] = (
-        "spin_rate",
-        spread,
-        {"long_name": "standard deviation over roll of the lateral deviation", "units": "m"},
-    )
-    ds["failed_kicks"] = ((), np.int32(len(failures)), {"long_name": "kicks of the sweep that did not land (NaN in the fields)", "units": "1"})
-    return ds, failures
+def _progress(label):
+    return lambda it, total=None: tqdm(it, total=total, disable=None, file=sys.stderr, leave=False, desc=label)
 
 
-def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, workers=None) -> StageReport:
+def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, workers=None, scheduler=None) -> StageReport:
     """Simulate one kick from a table; optionally the plots and the spin sweep."""
     out_dir = Path(out_dir)
     report = StageReport("trajectory")
@@ -151,7 +87,7 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
         ):
             report.products.append(save_figure(fig, qa / f"trajectory_{kick.name}_{suffix}.png", provenance=prov))
     if sweep:
-        sweep_ds, sweep_failures = run_spin_sweep(kick, lookup, no_cy_lookup, workers=workers)
+        sweep_ds, sweep_failures = spin_sweep(kick, lookup, workers=workers, scheduler=scheduler, progress=_progress("spin sweep"))
         for line in sweep_failures:
             report.fail(f"{kick_path}: {line}")
         sweep_ds.attrs.update(
@@ -170,6 +106,48 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
             from ..qa.trajectory import spin_sweep_figure
 
             report.products.append(save_figure(spin_sweep_figure(sweep_ds), out_dir / "qa" / "trajectory_spin_sweep.png", provenance=prov))
+    return report
+
+
+def run_kick_table(tables, kicks_path, out_dir, *, defaults: KickConfig | None = None, workers=None, scheduler=None) -> StageReport:
+    """Fly every row of a ``--kicks`` table: ``trajectory/<csv stem>.nc`` (interfaces.md).
+
+    Parameters
+    ----------
+    tables : path
+        The coefficient table.
+    kicks_path : path
+        CSV, one row per kick; a missing column takes the value of ``defaults``.
+    defaults : KickConfig, optional, keyword-only
+        Default the paper's Fig. 10 kick.
+    """
+    out_dir, kicks_path = Path(out_dir), Path(kicks_path)
+    report = StageReport("trajectory")
+    defaults = defaults or KickConfig()
+    rows = read_kick_table(kicks_path)
+    _, table = load_lookup(tables)
+    kicks = kick_arrays(rows.columns, len(rows.names), defaults)
+    valid = np.flatnonzero(rows.valid)
+    outcome = fly_kicks(kicks.take(valid), CoefficientLookup.from_table(table, side_force=defaults.simulation.side_force),
+                        max_time_s=defaults.simulation.max_time_s, workers=workers, scheduler=scheduler, progress=_progress(kicks_path.name))
+    full = outcome.placed(valid, kicks.n)
+    status = np.where(rows.valid, full.status, INVALID_ROW).astype(np.int8)
+    for line in [*rows.problems, *failure_lines(kicks_path, rows.names, status)]:
+        report.fail(line)
+    ds = kick_table_dataset(rows.names, kicks, full, status)
+    hashes = {"tables": file_sha256(tables), "kicks": file_sha256(kicks_path)}
+    ds.attrs.update(
+        {
+            **cf_global_attrs(
+                f"Six-degree-of-freedom flights of the kicks of {kicks_path.name}",
+                "paper Eqs. 1, 3-9, 12-17, Dormand-Prince 5(4) per kick (pipeline.trajectory.integrator)",
+                "interfaces.md: Many kicks",
+            ),
+            **provenance_attrs("trajectory", hashes, {"defaults": dataclasses.asdict(defaults)}),
+        }
+    )
+    report.products.append(write_dataset_atomic(ds, out_dir / "trajectory" / f"{kicks_path.stem}.nc"))
+    report.figures.update({"kicks": kicks.n, "landed": int(np.count_nonzero(status == 0))})
     return report
 
 

@@ -1,12 +1,15 @@
 """Trajectory stage: six-degree-of-freedom flight of the ball from the alpha-sigma tables.
 
 The paper's Eqs. 1, 3-9 and 12-17 in body axes with quaternions (conventions.md), with
-the corrected 3-2-1 Euler-to-quaternion conversion.
+the corrected 3-2-1 Euler-to-quaternion conversion. One compiled right-hand side
+(:mod:`.kernel`) serves the single kick (``solve_ivp``) and the batches (:mod:`.integrator`).
 """
 
 from .kinematics import euler_to_quaternion, quaternion_to_dcm
 from .aerodynamics import CoefficientLookup, aerodynamic_loads_body
 from .flight import FlightResult, simulate_flight, flight_summary, flight_dataset
+from .integrator import BatchOutcome, KickArrays, fly_batch, kick_arrays
+from .batch import fly_kicks
 
 __all__ = [
     "euler_to_quaternion",
@@ -17,4 +20,9 @@ __all__ = [
     "simulate_flight",
     "flight_summary",
     "flight_dataset",
+    "BatchOutcome",
+    "KickArrays",
+    "fly_batch",
+    "kick_arrays",
+    "fly_kicks",
 ]

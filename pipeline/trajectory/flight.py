@@ -13,6 +13,8 @@ from ..config import KickConfig
 from ..errors import PipelineError
 from ..provenance import cf_global_attrs
 from .aerodynamics import RAD, CoefficientLookup, aerodynamic_loads_body
+from .kernel import QUATERNION_NORM_GAIN  # noqa: F401 - re-exported
+from .kernel import rhs as kernel_rhs
 from .kinematics import direction_vector, euler_to_quaternion, quaternion_to_dcm, quaternion_to_euler
 
 #: Named slices of the state vector.
@@ -20,9 +22,6 @@ POS = slice(0, 3)  # X_E, Y_E, Z_E [m]
 VEL = slice(3, 6)  # U, V, W: inertial velocity, body axes [m/s]
 RATE = slice(6, 9)  # P, Q, R [rad/s]
 QUAT = slice(9, 13)  # chi, xi, eta, zeta
-
-#: Gain of the constraint term that keeps the quaternion at unit norm [1/s].
-QUATERNION_NORM_GAIN = 1.0
 
 
 class FlightError(PipelineError):
@@ -44,54 +43,30 @@ def initial_state(kick: KickConfig) -> np.ndarray:
     return state
 
 
+def ball_and_air(kick: KickConfig) -> np.ndarray:
+    """The (8,) parameters of the compiled right-hand side (``kernel.MASS ... WZ``)."""
+    ball, air = kick.ball, kick.air
+    return np.array([ball.mass_kg, ball.inertia_longitudinal_kg_m2, ball.inertia_transverse_kg_m2,
+                     air.density_kg_m3, air.gravity_mps2, *air.wind_mps], dtype=float)
+
+
 def make_rhs(kick: KickConfig, lookup: CoefficientLookup):
-    """The right-hand side ``dy/dt = f(t, y)`` for one ball, air and table (scalar maths)."""
-    mass = kick.ball.mass_kg
-    i_t = kick.ball.inertia_transverse_kg_m2
-    i_l = kick.ball.inertia_longitudinal_kg_m2
-    ratio = i_l / i_t - 1.0
-    rho = kick.air.density_kg_m3
-    g = kick.air.gravity_mps2
-    wx, wy, wz = kick.air.wind_mps
-    gain = QUATERNION_NORM_GAIN
+    """The right-hand side ``dy/dt = f(t, y)`` for one ball, air and table.
 
-    def rhs(t, y):
-        _, _, _, u, v, w, p, q, r, c0, c1, c2, c3 = y
-        norm2 = c0 * c0 + c1 * c1 + c2 * c2 + c3 * c3
-        inv = 1.0 / math.sqrt(norm2)
-        a0, a1, a2, a3 = c0 * inv, c1 * inv, c2 * inv, c3 * inv
-        m11 = a0 * a0 + a1 * a1 - a2 * a2 - a3 * a3
-        m12 = 2 * (a1 * a2 - a0 * a3)
-        m13 = 2 * (a1 * a3 + a0 * a2)
-        m21 = 2 * (a1 * a2 + a0 * a3)
-        m22 = a0 * a0 - a1 * a1 + a2 * a2 - a3 * a3
-        m23 = 2 * (a2 * a3 - a0 * a1)
-        m31 = 2 * (a3 * a1 - a0 * a2)
-        m32 = 2 * (a2 * a3 + a0 * a1)
-        m33 = a0 * a0 + a3 * a3 - a1 * a1 - a2 * a2
-        # Velocity relative to the air, body axes (the wind is steady, field axes).
-        ur = u - (m11 * wx + m21 * wy + m31 * wz)
-        vr = v - (m12 * wx + m22 * wy + m32 * wz)
-        wr = w - (m13 * wx + m23 * wy + m33 * wz)
-        xa, ya, za, la, ma, na = aerodynamic_loads_body(ur, vr, wr, rho, lookup)[:6]
-        corr = gain * (1.0 - norm2)
-        return (
-            m11 * u + m12 * v + m13 * w,  # Eq. 1
-            m21 * u + m22 * v + m23 * w,
-            m31 * u + m32 * v + m33 * w,
-            xa / mass + g * m31 - q * w + r * v,  # Eq. 4
-            ya / mass + g * m32 - r * u + p * w,  # Eq. 5
-            za / mass + g * m33 - p * v + q * u,  # Eq. 6
-            la / i_l,  # Eq. 7
-            ma / i_t - p * r * ratio,  # Eq. 8
-            na / i_t + p * q * ratio,  # Eq. 9
-            0.5 * (-p * c1 - q * c2 - r * c3) + corr * c0,  # Eqs. 14-17
-            0.5 * (p * c0 - q * c3 + r * c2) + corr * c1,
-            0.5 * (p * c3 + q * c0 - r * c1) + corr * c2,
-            0.5 * (-p * c2 + q * c1 + r * c0) + corr * c3,
-        )
+    It calls the compiled :func:`pipeline.trajectory.kernel.rhs`, the same function the
+    batch integrator runs.
+    """
+    params = ball_and_air(kick)
+    aero = np.empty(12)
+    nodes, alpha, sigma = lookup.nodes, lookup.alpha_deg, lookup.sigma_deg
+    area, length = lookup.reference_area_m2, lookup.reference_length_m
 
-    return rhs
+    def f(t, y):
+        out = np.empty(13)
+        kernel_rhs(np.ascontiguousarray(y, dtype=float), out, params, nodes, 0, alpha, sigma, area, length, aero)
+        return out
+
+    return f
 
 
 @dataclass(frozen=True)

@@ -38,3 +38,19 @@ def test_ratio_error_ignores_common_wander():
 def test_batch_means_needs_enough_samples():
     with pytest.raises(ValueError):
         batch_means_standard_error(np.ones(5), batch_count=20)
+
+
+def test_welch_psd_is_scipys_estimate():
+    # The balance stage's own Welch estimate (it avoids importing scipy.signal): the same
+    # numbers as scipy's for even and odd segment lengths.
+    from scipy import signal
+
+    from pipeline.balance.statistics import welch_psd
+
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(5000, 3)) + np.sin(2 * np.pi * 37.0 * np.arange(5000) / 1000.0)[:, None]
+    for nperseg in (1024, 1001):
+        f_ref, p_ref = signal.welch(x, fs=1000.0, nperseg=nperseg, axis=0, detrend="constant")
+        f, p = welch_psd(x, 1000.0, nperseg=nperseg)
+        np.testing.assert_allclose(f, f_ref, rtol=1e-12)
+        np.testing.assert_allclose(p, p_ref, rtol=1e-10, atol=1e-14)

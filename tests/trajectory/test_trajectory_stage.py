@@ -104,3 +104,46 @@ def test_bad_tables(demo_table, tmp_path, capsys):
     junk.write_text("not netcdf")
     status, err = _run_bad(capsys, "--tables", junk, "--kick", KICK, "--out", tmp_path)
     assert status == 2 and len(err) == 1 and "junk.nc" in err[0]
+
+
+def _kicks(path, rows, header="name,speed_mps,spin_rev_s,roll_deg"):
+    path.write_text(header + "\n" + "\n".join(rows) + "\n")
+    return path
+
+
+def test_kicks_table_product_and_a_refused_row(demo_table, tmp_path, capfd):
+    # interfaces.md "Many kicks": one row per kick, inputs echoed, outcomes and status; a
+    # bad row is one stderr line (exit 1) and the other rows are flown.
+    kicks = _kicks(tmp_path / "batch.csv", ["fig10,25,0.5,0", "fast,27,2.0,45", "bad,fast,1.0,0", "slow,22,0.2,90"])
+    status = main(["trajectory", "--tables", str(demo_table), "--kicks", str(kicks), "--out", str(tmp_path / "out"), "--workers", "1"])
+    err = capfd.readouterr().err.strip().splitlines()
+    assert status == 1
+    assert len(err) == 1 and "batch.csv: row 4 (bad): 'speed_mps' = 'fast' is not a number" in err[0]
+    ds = xr.open_dataset(tmp_path / "out" / "trajectory" / "batch.nc")
+    assert list(ds["name"].values) == ["fig10", "fast", "bad", "slow"]
+    assert list(ds["status"].values) == [0, 0, 4, 0]
+    assert np.isnan(ds["hang_time_s"].values[2]) and ds["speed_mps"].values[3] == 22.0
+    # The first row is the paper's kick: the batch agrees with the single-kick product.
+    assert main(["trajectory", "--tables", str(demo_table), "--kick", str(KICK), "--out", str(tmp_path / "one")]) == 0
+    single = json.loads((tmp_path / "one" / "trajectory" / "paper-fig10.json").read_text())
+    assert ds["hang_time_s"].values[0] == pytest.approx(single["hang_time_s"], abs=2e-4)
+    assert ds["lateral_deviation_m"].values[0] == pytest.approx(single["lateral_deviation_m"], abs=5e-3)
+    np.testing.assert_allclose(ds["range_m"].values, ds["landing_x_m"].values - ds["x_m"].values)
+
+
+def test_kicks_table_with_an_unknown_column_is_one_line(demo_table, tmp_path, capfd):
+    kicks = _kicks(tmp_path / "batch.csv", ["a,25,0.5,0"], header="name,sped_mps,spin_rev_s,roll_deg")
+    status = main(["trajectory", "--tables", str(demo_table), "--kicks", str(kicks), "--out", str(tmp_path / "out")])
+    err = capfd.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and "unknown column 'sped_mps'" in err[0]
+    assert not (tmp_path / "out" / "trajectory" / "batch.nc").exists()
+
+
+def test_a_kick_that_does_not_land_is_reported(demo_table, tmp_path, capfd):
+    kicks = _kicks(tmp_path / "batch.csv", ["up,25,0.5,0", "ground,25,0.5,0"], header="name,speed_mps,spin_rev_s,z_m")
+    kicks.write_text("name,speed_mps,z_m\nup,25,-0.5\nground,25,0.0\n")
+    status = main(["trajectory", "--tables", str(demo_table), "--kicks", str(kicks), "--out", str(tmp_path / "out")])
+    err = capfd.readouterr().err.strip().splitlines()
+    assert status == 1 and len(err) == 1 and "kick 'ground': starts at or below the ground" in err[0]
+    ds = xr.open_dataset(tmp_path / "out" / "trajectory" / "batch.nc")
+    assert list(ds["status"].values) == [0, 2]

@@ -1,0 +1,110 @@
+"""One PSP condition as one job: read its stacks, reduce, build its product.
+
+A job names its folder and carries everything shared by the campaign (camera, markers,
+paint calibration), so a local process or a dask worker can run it alone; the product is
+returned to the caller, which writes it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..config import PspParameters
+from ..errors import RawDataError
+from ..io.psp import mean_stack, read_condition_meta
+from ..provenance import cf_global_attrs, input_hashes, provenance_attrs
+from .calibration import PaintCalibration
+from .geometry import Pose
+from .products import condition_dataset
+from .reduce import ConditionError, ConditionInputs, reduce_condition
+
+
+def _condition_inputs(meta, shape):
+    dark = mean_stack(meta.frames["dark"], shape=shape).mean if meta.frames["dark"] else np.zeros(shape)
+    off = mean_stack(meta.frames["off"], shape=shape)
+    on = mean_stack(meta.frames["on"], shape=shape)
+    xy = np.array([[t.x_px, t.y_px] for t in meta.taps]).reshape(-1, 2)
+    h, w = shape
+    outside = [t.name for t in meta.taps if not (0 <= t.x_px < w and 0 <= t.y_px < h)]
+    if outside:
+        raise RawDataError(meta.folder / "meta.toml", f"taps outside the {w}x{h} image: {', '.join(outside)}")
+    return ConditionInputs(
+        dark=dark,
+        off=off.mean,
+        on=on.mean,
+        off_max=off.maximum,
+        on_max=on.maximum,
+        nominal_pose=Pose(np.array(meta.rvec), np.array(meta.tvec_m)) if meta.rvec is not None else None,
+        p_static_pa=meta.p_static_pa,
+        q_pa=meta.q_pa,
+        p_wind_off_pa=meta.p_wind_off_pa,
+        t_wind_off_k=meta.t_surface_wind_off_k,
+        t_wind_on_k=meta.t_surface_wind_on_k,
+        taps_xy_px=xy,
+        taps_p_pa=np.array([t.p_pa for t in meta.taps]),
+        flat=mean_stack(meta.frames["flat"], shape=shape).mean if meta.frames["flat"] else None,
+    )
+
+
+@dataclass(frozen=True)
+class ConditionJob:
+    """A condition folder and the campaign's shared PSP inputs."""
+
+    folder: Path
+    raw_dir: Path
+    shape: tuple[int, int]
+    camera_matrix: np.ndarray
+    distortion: np.ndarray
+    markers: object
+    semi_axes_m: np.ndarray
+    calibration: PaintCalibration
+    parameters: PspParameters
+    shared_inputs: tuple[Path, ...]
+
+
+@dataclass(frozen=True)
+class ConditionOutcome:
+    """The condition's product Dataset, or the one line saying why there is none."""
+
+    folder: Path
+    dataset: object = None
+    failure: str | None = None
+
+
+def reduce_condition_job(job: ConditionJob) -> ConditionOutcome:
+    """Read, reduce and describe one condition; a bad condition gives its one line."""
+    try:
+        meta = read_condition_meta(job.folder)
+        inputs = _condition_inputs(meta, job.shape)
+        result = reduce_condition(inputs, job.camera_matrix, job.distortion, job.markers, job.semi_axes_m, job.calibration, job.parameters)
+    except (RawDataError, ConditionError) as exc:
+        # A raw-data error names its file (inside the condition's folder); a reduction
+        # failure is the condition's as a whole.
+        return ConditionOutcome(job.folder, failure=str(exc) if isinstance(exc, RawDataError) else f"{job.folder}: {exc}")
+    ds = condition_dataset(
+        result,
+        condition_id=meta.id,
+        alpha_deg=meta.alpha_deg,
+        sigma_deg=meta.sigma_deg,
+        surface=meta.surface,
+        tap_names=[t.name for t in meta.taps],
+        taps_xy_px=inputs.taps_xy_px,
+        taps_p_pa=inputs.taps_p_pa,
+        calibration=job.calibration,
+        semi_axes_m=job.semi_axes_m,
+    )
+    hashes = input_hashes([*job.shared_inputs, job.folder / "meta.toml", *meta.files], job.raw_dir)
+    ds.attrs.update(
+        {
+            **cf_global_attrs(
+                f"Pressure coefficient from PSP, condition {meta.id} (alpha {meta.alpha_deg:g} deg, sigma {meta.sigma_deg:g} deg, {meta.surface})",
+                "pressure-sensitive paint, ratio of registered wind-off and wind-on images, Stern-Volmer with A(T), B(T)",
+                "raw-format.md, interfaces.md of the rugby-tunnel pipeline; the paper's Sect. 3",
+            ),
+            **provenance_attrs("psp", hashes, job.parameters.as_dict()),
+        }
+    )
+    return ConditionOutcome(job.folder, dataset=ds)
