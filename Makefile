@@ -9,7 +9,7 @@ OUT    ?= processed
 KICK   ?= kicks/paper-fig10.toml
 STAMP  := $(VENV)/.installed
 
-.PHONY: all venv demo watch check calibration tables psp trajectory qa test reliability benchmark clean
+.PHONY: all venv demo watch check calibration tables psp trajectory dispersion qa test reliability benchmark clean
 
 # Every stage in order; a stage whose inputs and parameters are unchanged is skipped.
 all: demo
@@ -47,7 +47,11 @@ psp: demo
 trajectory: tables
 	$(PY) -m pipeline trajectory --tables $(OUT)/tables/coefficients.nc --kick $(KICK) --out $(OUT) --plots --sweep
 
-qa: calibration tables psp trajectory
+# Monte Carlo of the kick's [spread] and the tables' standard errors.
+dispersion: tables
+	$(PY) -m pipeline dispersion --tables $(OUT)/tables/coefficients.nc --kick $(KICK) --out $(OUT)
+
+qa: calibration tables psp trajectory dispersion
 	$(PY) -m pipeline qa --raw $(RAW) --out $(OUT)
 
 test: $(STAMP)

@@ -117,6 +117,12 @@ def _cmd_trajectory(args) -> int:
     return _run_one(args.out, lambda: trajectory_spec(args.tables, kick, args.out, plots=args.plots, sweep=args.sweep, workers=args.workers, scheduler=args.scheduler))
 
 
+def _cmd_dispersion(args) -> int:
+    from .stages.all import dispersion_spec
+
+    return _run_one(args.out, lambda: dispersion_spec(args.tables, args.kick, args.out, samples=args.samples, plots=not args.no_plots, workers=args.workers, scheduler=args.scheduler))
+
+
 def _cmd_qa(args) -> int:
     from .stages.all import qa_spec
 
@@ -235,6 +241,14 @@ def build_parser() -> argparse.ArgumentParser:
     traj.add_argument("--sweep", action="store_true", help="also run the spin-rate x roll-angle sweep")
     _with_engine(traj)
     traj.set_defaults(func=_cmd_trajectory)
+    disp = sub.add_parser("dispersion", help="Monte Carlo of a kick's spread and the tables' errors -> landing ellipse, variance split")
+    disp.add_argument("--tables", default="processed/tables/coefficients.nc", help="coefficient table (NetCDF)")
+    disp.add_argument("--kick", default="kicks/paper-fig10.toml", help="kick file (TOML) with [spread] and [dispersion]")
+    disp.add_argument("--out", default="processed", help="products folder (default processed)")
+    disp.add_argument("--samples", type=int, default=None, help="samples (default: the kick file's [dispersion] samples)")
+    disp.add_argument("--no-plots", action="store_true", help="products only, no QA figures")
+    _with_engine(disp)
+    disp.set_defaults(func=_cmd_dispersion)
     qa = _with_raw_and_out(sub.add_parser("qa", help="the QA report processed/qa/index.html from the products"))
     qa.set_defaults(func=_cmd_qa)
 

@@ -448,6 +448,44 @@ class SweepSettings:
 
 
 @dataclass(frozen=True)
+class SpreadSettings:
+    """One standard deviation of each initial value of a kick (interfaces.md ``[spread]``).
+
+    Angles in degrees, speed in m/s, spin in rev/s, the wind components in m/s (field
+    axes); 0 where absent.
+    """
+
+    speed_mps: float = 0.0
+    elevation_deg: float = 0.0
+    azimuth_deg: float = 0.0
+    spin_rev_s: float = 0.0
+    spin_elevation_deg: float = 0.0
+    spin_azimuth_deg: float = 0.0
+    yaw_deg: float = 0.0
+    pitch_deg: float = 0.0
+    roll_deg: float = 0.0
+    wind_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def is_zero(self) -> bool:
+        return not any(getattr(self, f) for f in self.__dataclass_fields__ if f != "wind_mps") and not any(self.wind_mps)
+
+
+@dataclass(frozen=True)
+class DispersionSettings:
+    """The Monte Carlo of a kick (interfaces.md ``[dispersion]``).
+
+    ``spin_study_samples`` (an extension) is the samples drawn at each spin rate of
+    ``[sweep]`` for the lateral-deviation-against-spin figure, with and without C_Y.
+    """
+
+    samples: int = 2000
+    seed: int = 1
+    table_errors: bool = True
+    spin_study_samples: int = 200
+
+
+@dataclass(frozen=True)
 class KickConfig:
     """A punted kick (interfaces.md); every default is the paper's Fig. 10 example."""
 
@@ -457,6 +495,8 @@ class KickConfig:
     air: AirProperties = AirProperties()
     simulation: SimulationSettings = SimulationSettings()
     sweep: SweepSettings = SweepSettings()
+    spread: SpreadSettings = SpreadSettings()
+    dispersion: DispersionSettings = DispersionSettings()
 
 
 #: Allowed range of every numeric kick key (inclusive), for a one-line error outside it.
@@ -543,19 +583,66 @@ def _sweep(mapping, where) -> SweepSettings:
     return SweepSettings(**values)
 
 
+def _spread(mapping, where) -> SpreadSettings:
+    if not isinstance(mapping, Mapping):
+        raise ConfigError(where, "[spread] must be a table")
+    known = SpreadSettings.__dataclass_fields__
+    values: dict[str, Any] = {}
+    for key, value in mapping.items():
+        if key not in known:
+            raise ConfigError(where, f"unknown key '{key}' in [spread] (known: {', '.join(known)})")
+        if key == "wind_mps":
+            if not isinstance(value, list) or len(value) != 3 or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
+                raise ConfigError(where, "'spread.wind_mps' must be a list of 3 numbers")
+            vec = tuple(float(v) for v in value)
+            if not all(math.isfinite(v) and 0.0 <= v <= 50.0 for v in vec):
+                raise ConfigError(where, "'spread.wind_mps' holds a value outside [0, 50]")
+            values[key] = vec
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(where, f"'spread.{key}' must be a number")
+        if not (math.isfinite(value) and 0.0 <= value <= 360.0):
+            raise ConfigError(where, f"'spread.{key}' = {value!r} is outside [0, 360] (a standard deviation)")
+        values[key] = float(value)
+    return SpreadSettings(**values)
+
+
+def _dispersion(mapping, where) -> DispersionSettings:
+    if not isinstance(mapping, Mapping):
+        raise ConfigError(where, "[dispersion] must be a table")
+    known = DispersionSettings.__dataclass_fields__
+    values: dict[str, Any] = {}
+    for key, value in mapping.items():
+        if key not in known:
+            raise ConfigError(where, f"unknown key '{key}' in [dispersion] (known: {', '.join(known)})")
+        if key == "table_errors":
+            if not isinstance(value, bool):
+                raise ConfigError(where, "'dispersion.table_errors' must be true or false")
+        elif isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(where, f"'dispersion.{key}' must be a whole number")
+        elif key == "seed" and not 0 <= value < 2**63:
+            raise ConfigError(where, "'dispersion.seed' must be a non-negative whole number")
+        elif key != "seed" and not 1 <= value <= 1_000_000:
+            raise ConfigError(where, f"'dispersion.{key}' = {value} is outside [1, 1000000]")
+        values[key] = value
+    return DispersionSettings(**values)
+
+
 def kick_from_mapping(doc: Mapping[str, Any], where=None) -> KickConfig:
     """Validate a parsed kick file; missing keys take the paper's Fig. 10 values."""
     sections = {"initial": KickInitial, "ball": BallProperties, "air": AirProperties, "simulation": SimulationSettings}
     for key in doc:
-        if key == "sweep":
+        if key in ("sweep", "spread", "dispersion"):
             continue
         if key != "name" and key not in sections:
-            raise ConfigError(where, f"unknown key '{key}' (known: name, {', '.join(sections)}, sweep)")
+            raise ConfigError(where, f"unknown key '{key}' (known: name, {', '.join(sections)}, sweep, spread, dispersion)")
     name = doc.get("name", KickConfig.name)
     if not isinstance(name, str) or not name or any(c in name for c in "/\\") or name.startswith("."):
         raise ConfigError(where, "'name' must be a plain file name")
     parts = {key: _section(cls, doc.get(key, {}), key, where) for key, cls in sections.items()}
     parts["sweep"] = _sweep(doc.get("sweep", {}), where)
+    parts["spread"] = _spread(doc.get("spread", {}), where)
+    parts["dispersion"] = _dispersion(doc.get("dispersion", {}), where)
     ball = parts["ball"]
     if ball.inertia_longitudinal_kg_m2 > 2 * ball.inertia_transverse_kg_m2:
         raise ConfigError(where, "inertias violate the triangle inequality (I_L > 2 I_T)")

@@ -25,6 +25,9 @@ class _PathError(PipelineError):
         self.reason = reason
         super().__init__(f"{self.path}: {reason}")
 
+    def __reduce__(self):  # pickled back from a worker process or a dask task
+        return (type(self), (self.path, self.reason))
+
 
 class RawDataError(_PathError):
     """A raw input file is unreadable or breaks the raw format."""
@@ -53,3 +56,17 @@ class ConfigError(PipelineError):
         self.reason = reason
         where = f"{self.path}: " if self.path is not None else ""
         super().__init__(f"{where}{reason}")
+
+    def __reduce__(self):
+        return (type(self), (self.path, self.reason))
+
+
+class ReductionError(PipelineError):
+    """An input could not be reduced; the message is the command line's stderr line."""
+
+    def __init__(self, line: str):
+        self.line = line
+        super().__init__(line)
+
+    def __reduce__(self):
+        return (type(self), (self.line,))

@@ -39,6 +39,9 @@ class SchedulerError(PipelineError):
         self.address, self.reason = address, reason
         super().__init__(f"scheduler {address}: {reason}")
 
+    def __reduce__(self):
+        return (type(self), (self.address, self.reason))
+
 
 def _worker_start():
     threadpool_limits(1)

@@ -16,7 +16,7 @@ TABLE_VARIABLES = COEFFICIENT_NAMES
 
 
 def build_coefficient_table(
-    runs: xr.Dataset, *, reference_area_m2, reference_length_m, diameter_m, decimals=3, planned_attitudes_deg=None
+    runs: xr.Dataset, *, reference_area_m2, reference_length_m, diameter_m, decimals=3, planned_attitudes_deg=None, calibration_modes=None
 ) -> xr.Dataset:
     """Grid the valid runs onto the ``(alpha, sigma)`` table.
 
@@ -34,6 +34,11 @@ def build_coefficient_table(
         ``S``, ``l`` and the Reynolds-number length. [m^2, m, m]
     decimals : int
         Attitudes are rounded to this many decimals [deg] before gridding.
+    calibration_modes : (run, 4, m) array_like, optional
+        Each run's change of ``CD CL CY CM`` per standard mode of a fitted calibration's
+        error (:mod:`pipeline.balance.uncertainty`); gridded with each coefficient's own
+        weights into ``calibration_modes`` (alpha, sigma, coefficient, calibration_mode),
+        an error common to the whole table, and ``<name>_calibration_std_error``.
     """
     alpha = np.round(runs["alpha"].values.astype(float), decimals)
     sigma = np.round(runs["sigma"].values.astype(float), decimals) % 360.0
@@ -55,6 +60,8 @@ def build_coefficient_table(
     )
     count = np.zeros(shape, dtype=np.int32)
     np.add.at(count, (ia[valid], js[valid]), 1)
+    if calibration_modes is not None:
+        gridded_modes = np.full(shape + (4, np.asarray(calibration_modes).shape[-1]), np.nan)
     for name in COEFFICIENT_NAMES + ("reynolds_number",):
         values = runs[name].values.astype(float)
         if name == "reynolds_number":
@@ -69,6 +76,14 @@ def build_coefficient_table(
         np.add.at(vsum, (ia[ok], js[ok]), weights[ok] * values[ok])
         with np.errstate(invalid="ignore", divide="ignore"):
             mean = np.where(wsum > 0, vsum / wsum, np.nan)
+        if calibration_modes is not None and name != "reynolds_number":
+            c = COEFFICIENT_NAMES.index(name)
+            per_run = np.asarray(calibration_modes, dtype=float)[:, c, :]
+            msum = np.zeros(shape + (per_run.shape[1],))
+            good = ok & np.isfinite(per_run).all(axis=1)
+            np.add.at(msum, (ia[good], js[good]), weights[good, None] * per_run[good])
+            with np.errstate(invalid="ignore", divide="ignore"):
+                gridded_modes[..., c, :] = np.where(wsum[..., None] > 0, msum / wsum[..., None], np.nan)
         if name == "reynolds_number":
             ds[name] = (("alpha", "sigma"), mean, {"long_name": "Reynolds number based on the ball diameter", "units": "1"})
             continue
@@ -85,6 +100,25 @@ def build_coefficient_table(
             {"long_name": f"standard error of the mean {COEFFICIENT_LONG_NAMES[name]}", "units": "1"},
         )
     ds["run_count"] = (("alpha", "sigma"), count, {"long_name": "valid wind-on runs averaged", "units": "1"})
+    if calibration_modes is not None:
+        # The coefficient dimension has no coordinate variable (CF checkers expect numeric,
+        # monotonic coordinates); its order is in the variable's attributes.
+        ds = ds.assign_coords(
+            calibration_mode=("calibration_mode", np.arange(gridded_modes.shape[-1], dtype=np.int32), {"long_name": "independent standard mode of the fitted calibration's error"}),
+        )
+        ds["calibration_modes"] = (
+            ("alpha", "sigma", "coefficient", "calibration_mode"),
+            gridded_modes,
+            {"long_name": "change of each coefficient per unit standard normal mode of the calibration error (common to every point)", "units": "1",
+             "coefficient_order": " ".join(COEFFICIENT_NAMES),
+             "comment": "coefficient error = sum over modes of calibration_modes * w, w ~ N(0, 1) drawn once for the whole table (pipeline.balance.uncertainty)"},
+        )
+        for c, name in enumerate(COEFFICIENT_NAMES):
+            ds[f"{name}_calibration_std_error"] = (
+                ("alpha", "sigma"),
+                np.sqrt(np.sum(gridded_modes[..., c, :] ** 2, axis=-1)),
+                {"long_name": f"standard error of {COEFFICIENT_LONG_NAMES[name]} from the fitted calibration (common to every point)", "units": "1"},
+            )
     ds.attrs.update(
         {
             "reference_area_m2": float(reference_area_m2),

@@ -27,6 +27,7 @@ from ..parallel import parallel_map
 from .air import air_density, reynolds_number
 from .axes import tunnel_to_wind_loads
 from .statistics import welch_psd
+from .uncertainty import N_PARAMETERS, run_sensitivity
 from .bridge import clipped_sample_count, counts_to_mvv
 from .calibration_fit import (
     CalibrationCheck,
@@ -219,7 +220,7 @@ def reduce_tare(job: TareJob) -> TareOutcome:
         result, _ = _loaded_record(log, job.zero, job.calibration, job.parameters)
     except RawDataError as exc:
         return TareOutcome(None, str(exc))
-    return TareOutcome(wind_off_tare(result.loads, batch_count=job.parameters.batch_count))
+    return TareOutcome(wind_off_tare(result.loads, batch_count=job.parameters.batch_count, regressors=result.regressors))
 
 
 @dataclass(frozen=True)
@@ -239,6 +240,7 @@ class WindOnJob:
     parameters: ReductionParameters
     model: object
     want_spectrum: bool
+    with_calibration_sensitivity: bool = False
 
 
 @dataclass(frozen=True)
@@ -248,6 +250,7 @@ class RunOutcome:
     record: RunRecord
     failure: str | None = None
     spectrum: dict | None = None
+    calibration_sensitivity: np.ndarray | None = None  # (4, 162), a fitted calibration only
 
 
 def _spectrum(loads, fs, run_id):
@@ -307,7 +310,11 @@ def reduce_wind_on(job: WindOnJob) -> RunOutcome:
     if job.zero.extrapolated(log.mid_time_s):
         record.flags |= FLAG_ZERO_EXTRAPOLATED
     spectrum = _spectrum(result.loads - job.tare.mean, log.sample_rate_hz, header.run_id) if job.want_spectrum else None
-    return RunOutcome(record, None, spectrum)
+    sensitivity = None
+    if job.with_calibration_sensitivity and job.tare.regressors is not None:
+        sensitivity = run_sensitivity(result.regressors, job.tare.regressors, job.calibration, q_pa=on.q_pa,
+                                      reference_area_m2=job.model.reference_area_m2, reference_length_m=job.model.reference_length_m)
+    return RunOutcome(record, None, spectrum, sensitivity)
 
 
 # --------------------------------------------------------------------------- the campaign
@@ -317,13 +324,16 @@ class CampaignReduction:
 
     ``runs`` is the runs.nc Dataset; ``log_paths`` the logs whose header was read;
     ``planned_attitudes_deg`` the wind-off attitudes (so an attitude whose wind-on is
-    unreadable keeps its grid point); ``failures`` one line per bad input.
+    unreadable keeps its grid point); ``failures`` one line per bad input;
+    ``calibration_sensitivity`` (run, 4, 162) each run's coefficient sensitivity to the
+    calibration parameters, in the order of ``runs`` (NaN for a rejected run), when asked.
     """
 
     runs: object
     log_paths: tuple[Path, ...]
     planned_attitudes_deg: tuple[tuple[float, float], ...]
     failures: tuple[str, ...]
+    calibration_sensitivity: np.ndarray | None = None
 
 
 def _progress(desc):
@@ -350,8 +360,17 @@ def _cached_map(function, jobs, keys, cache, *, workers, desc, scheduler=None):
     return results
 
 
+def _header_or_refusal(path):
+    """A log's validated header, or the one-line refusal (a job of the header pass)."""
+    try:
+        return read_balance_log_header(path)
+    except RawDataError as exc:
+        return exc
+
+
 def reduce_balance_campaign(
-    raw_dir, campaign: CampaignConfig, calibration: BalanceCalibration, parameters: ReductionParameters, *, workers=None, scheduler=None, logs=None, cache=None
+    raw_dir, campaign: CampaignConfig, calibration: BalanceCalibration, parameters: ReductionParameters, *, workers=None, scheduler=None, logs=None, cache=None,
+    calibration_sensitivity: bool = False,
 ) -> CampaignReduction:
     """Reduce every balance log of a campaign with a forward or inverse ``calibration``.
 
@@ -364,6 +383,9 @@ def reduce_balance_campaign(
         Per-run outcomes already computed, keyed by everything a run's reduction depends
         on (the log file, its wind-off average, its interpolated zero, the calibration,
         the parameters): with one, a run is reduced once however often the campaign is.
+    calibration_sensitivity : bool, keyword-only
+        Also each run's coefficient sensitivity to the calibration's 162 parameters
+        (:mod:`pipeline.balance.uncertainty`), for a fitted calibration's common error.
 
     Raises
     ------
@@ -377,12 +399,11 @@ def reduce_balance_campaign(
         raise RawDataError(runs_folder, "no balance logs (*.h5)")
     headers: dict[str, BalanceLog] = {}
     refused = []  # (identity, reason) of the logs refused at the header check
-    for path in paths:
-        try:
-            header = read_balance_log_header(path)
-        except RawDataError as exc:
-            failures.append(str(exc))
-            refused.append((read_balance_log_identity(path), exc.reason))
+    # The header pass is a file open per log: on the parallel map too (its own jobs).
+    for path, header in zip(paths, parallel_map(_header_or_refusal, paths, workers=workers, scheduler=scheduler, chunksize=16)):
+        if isinstance(header, RawDataError):
+            failures.append(str(header))
+            refused.append((read_balance_log_identity(path), header.reason))
             continue
         if header.run_id in headers:
             failures.append(f"{path}: run_id {header.run_id!r} already used by {headers[header.run_id].path.name}; ignored")
@@ -442,6 +463,7 @@ def reduce_balance_campaign(
             parameters=parameters,
             model=campaign.model,
             want_spectrum=h is target,
+            with_calibration_sensitivity=calibration_sensitivity,
         )
         for h in wind_on
     ]
@@ -449,20 +471,29 @@ def reduce_balance_campaign(
         cache_key(
             "wind_on", file_identity(j.header.path), None if j.wind_off is None else (file_identity(j.wind_off.path), j.wind_off.alpha_deg, j.wind_off.sigma_deg),
             b"" if j.tare is None else j.tare.mean.tobytes() + j.tare.standard_error.tobytes(), j.tare_problem,
-            zero.at(j.header.mid_time_s).tobytes(), zero.extrapolated(j.header.mid_time_s), calibration_key, parameters, j.model, j.want_spectrum,
+            zero.at(j.header.mid_time_s).tobytes(), zero.extrapolated(j.header.mid_time_s), calibration_key, parameters, j.model, j.want_spectrum, j.with_calibration_sensitivity,
         )
         for j in jobs
     ]
     spectrum = None
+    sensitivities = {}
     for outcome in _cached_map(reduce_wind_on, jobs, wind_on_keys, cache, workers=workers, scheduler=scheduler, desc="wind-on runs"):
         records.append(outcome.record)
         if outcome.failure:
             failures.append(outcome.failure)
         if outcome.spectrum is not None:
             spectrum = outcome.spectrum
+        if outcome.calibration_sensitivity is not None:
+            sensitivities[outcome.record.run_id] = outcome.calibration_sensitivity
     if len(records) == unreadable:
         raise RawDataError(runs_folder, "no wind_on acquisition could be read")
     records.sort(key=lambda r: (np.isnan(r.start_s), r.start_s, r.run_id))
     runs = runs_dataset(records, zero.times, zero.outputs, zero.run_ids, spectrum)
     planned = tuple((h.alpha_deg, h.sigma_deg) for h in headers.values() if h.kind == "wind_off")
-    return CampaignReduction(runs, tuple(h.path for h in headers.values()), planned, tuple(failures))
+    sensitivity = None
+    if calibration_sensitivity:
+        sensitivity = np.full((len(records), 4, N_PARAMETERS), np.nan)
+        for k, r in enumerate(records):
+            if r.run_id in sensitivities:
+                sensitivity[k] = sensitivities[r.run_id]
+    return CampaignReduction(runs, tuple(h.path for h in headers.values()), planned, tuple(failures), sensitivity)

@@ -12,6 +12,7 @@ from .axes import balance_to_tunnel, misalignment_rotation, moments_to_ball_cent
 from .bridge import replace_spikes
 from .loads import loads_from_outputs
 from .statistics import batch_means_standard_error, ratio_mean_and_standard_error
+from .uncertainty import mean_regressors
 
 #: Flag bits of a reduced run (CF ``flag_masks``).
 FLAG_CAPACITY = 1
@@ -40,6 +41,9 @@ class RecordLoads:
         Largest load change in the last iteration. [N, N m]
     capacity_exceeded : bool
         Some sample exceeded a component's rated capacity (balance axes).
+    regressors : (27,) ndarray
+        The record's averaged calibration regressors ``[mean F, mean H(F)]``, balance axes
+        (:func:`pipeline.balance.uncertainty.mean_regressors`).
     """
 
     loads: np.ndarray
@@ -47,6 +51,7 @@ class RecordLoads:
     converged: bool
     last_change: float
     capacity_exceeded: bool
+    regressors: np.ndarray
 
 
 def clean_outputs(outputs_mvv, *, resolution_mvv, parameters: ReductionParameters):
@@ -81,6 +86,7 @@ def record_loads(outputs_mvv, zero_mvv, calibration: BalanceCalibration) -> Reco
         converged=bool(np.all(solution.converged)),
         last_change=solution.last_change,
         capacity_exceeded=bool(over),
+        regressors=mean_regressors(solution.loads),
     )
 
 
@@ -88,17 +94,19 @@ def record_loads(outputs_mvv, zero_mvv, calibration: BalanceCalibration) -> Reco
 class WindOffTare:
     """Mean loads of a wind-off record (the model's weight at that attitude).
 
-    ``mean`` and ``standard_error`` are (6,) tunnel-axis loads about the ball centre.
+    ``mean`` and ``standard_error`` are (6,) tunnel-axis loads about the ball centre;
+    ``regressors`` the record's averaged calibration regressors (27,), if known.
     """
 
     mean: np.ndarray
     standard_error: np.ndarray
+    regressors: np.ndarray | None = None
 
 
-def wind_off_tare(loads, *, batch_count=20) -> WindOffTare:
+def wind_off_tare(loads, *, batch_count=20, regressors=None) -> WindOffTare:
     """Mean and batch-means standard error of a wind-off record's loads (n, 6)."""
     loads = np.asarray(loads, dtype=float)
-    return WindOffTare(loads.mean(axis=0), batch_means_standard_error(loads, batch_count=batch_count))
+    return WindOffTare(loads.mean(axis=0), batch_means_standard_error(loads, batch_count=batch_count), regressors)
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,10 @@ import numpy as np
 
 from ..config import PspParameters
 from ..errors import RawDataError
-from ..io.psp import mean_stack, read_condition_meta
+from ..io.campaign import read_campaign
+from ..io.psp import mean_stack, read_condition_meta, read_markers, read_paint_calibration
 from ..provenance import cf_global_attrs, input_hashes, provenance_attrs
-from .calibration import PaintCalibration
+from .calibration import CalibrationFitError, PaintCalibration, fit_paint_calibration
 from .geometry import Pose
 from .products import condition_dataset
 from .reduce import ConditionError, ConditionInputs, reduce_condition
@@ -72,6 +73,62 @@ class ConditionOutcome:
     folder: Path
     dataset: object = None
     failure: str | None = None
+
+
+@dataclass(frozen=True)
+class PspCampaign:
+    """What every condition of a campaign shares: camera, model, markers, paint."""
+
+    raw_dir: Path
+    shape: tuple[int, int]
+    camera_matrix: np.ndarray
+    distortion: np.ndarray
+    markers: object
+    semi_axes_m: np.ndarray
+    calibration: PaintCalibration
+    chamber: tuple  # (t_k, p_pa, intensity): the paint calibration's data
+    parameters: PspParameters
+    shared_inputs: tuple[Path, ...]
+
+    def job(self, folder) -> ConditionJob:
+        """The job of one condition folder."""
+        return ConditionJob(Path(folder), self.raw_dir, self.shape, self.camera_matrix, self.distortion, self.markers, self.semi_axes_m,
+                            self.calibration, self.parameters, self.shared_inputs)
+
+
+def prepare_psp_campaign(raw_dir, parameters: PspParameters = PspParameters()) -> PspCampaign:
+    """Read and check what the conditions share; fit the paint calibration.
+
+    Raises
+    ------
+    RawDataError
+        No ``[psp]`` section, too few markers, or a paint calibration that cannot be fitted.
+    """
+    raw_dir = Path(raw_dir)
+    campaign = read_campaign(raw_dir)
+    if campaign.psp is None:
+        raise RawDataError(raw_dir / "campaign.toml", "no [psp] section: this campaign has no PSP data")
+    cam = campaign.psp.camera
+    scale = campaign.psp.model_scale
+    semi_axes = np.array([campaign.model.length_m / 2, campaign.model.diameter_m / 2, campaign.model.diameter_m / 2]) * scale
+    _, markers = read_markers(raw_dir)
+    if len(markers) < parameters.min_markers:
+        # A campaign-level problem: no condition could find a pose, so say it once.
+        raise RawDataError(raw_dir / "psp" / "markers.csv", f"holds {len(markers)} markers; a camera pose needs at least {parameters.min_markers}")
+    t_k, p_pa, intensity, cal_path = read_paint_calibration(raw_dir)
+    try:
+        calibration = fit_paint_calibration(
+            t_k, p_pa, intensity,
+            p_ref_pa=campaign.psp.reference_pressure_pa,
+            t_ref_k=campaign.psp.reference_temperature_k,
+            degree=parameters.calibration_degree,
+        )
+    except CalibrationFitError as exc:
+        raise RawDataError(cal_path, f"cannot be fitted: {exc}") from None
+    return PspCampaign(
+        raw_dir, (cam.height_px, cam.width_px), cam.matrix(), np.array(cam.distortion, dtype=float), markers, semi_axes, calibration,
+        (t_k, p_pa, intensity), parameters, (raw_dir / "campaign.toml", raw_dir / "psp" / "markers.csv", cal_path),
+    )
 
 
 def reduce_condition_job(job: ConditionJob) -> ConditionOutcome:

@@ -128,6 +128,17 @@ def kicks_spec(tables, kicks_path, out_dir, *, kick_path=None, workers=None, sch
     )
 
 
+def dispersion_spec(tables, kick_path, out_dir, *, samples=None, plots=True, workers=None, scheduler=None) -> StageSpec:
+    """The Monte Carlo of a kick (its record is per kick file)."""
+    from .trajectory import run_dispersion_stage
+
+    tables, kick_path = Path(tables), Path(kick_path)
+    return StageSpec(
+        f"dispersion:{kick_path.stem}", _existing([tables, kick_path]), {"samples": samples, "plots": plots},
+        lambda: run_dispersion_stage(tables, kick_path, out_dir, samples=samples, plots=plots, workers=workers, scheduler=scheduler),
+    )
+
+
 def qa_spec(raw_dir, out_dir) -> StageSpec:
     """The report page: every product, and what the other stages last recorded."""
     from .qa import run_qa
@@ -158,7 +169,7 @@ def execute(spec: StageSpec, out_dir, *, force=True) -> StageOutcome:
 
 
 def run_all(raw_dir, out_dir, *, kick_path, force=False) -> list[StageOutcome]:
-    """tables, psp, trajectory (with figures and the spin sweep), qa."""
+    """calibrate, tables, psp, trajectory (with figures and the spin sweep), dispersion, qa."""
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
     outcomes = []
     if has_calibration_work(raw_dir):
@@ -177,10 +188,11 @@ def run_all(raw_dir, out_dir, *, kick_path, force=False) -> list[StageOutcome]:
     tables = outcomes[1]
     if tables.status in ("ran", "skipped (unchanged)") and table.exists():
         outcomes.append(execute(trajectory_spec(table, kick_path, out_dir), out_dir, force=force))
-    elif tables.status == "failed":
-        outcomes.append(StageOutcome("trajectory", "not applicable", note="the tables stage failed"))
+        outcomes.append(execute(dispersion_spec(table, kick_path, out_dir), out_dir, force=force))
     else:
-        outcomes.append(StageOutcome("trajectory", "not applicable", note="no coefficient table"))
+        note = "the tables stage failed" if tables.status == "failed" else "no coefficient table"
+        outcomes.append(StageOutcome("trajectory", "not applicable", note=note))
+        outcomes.append(StageOutcome("dispersion", "not applicable", note=note))
     outcomes.append(execute(qa_spec(raw_dir, out_dir), out_dir, force=force))
     return outcomes
 
@@ -203,6 +215,9 @@ def summary_lines(outcomes, raw_dir, out_dir) -> list[str]:
                       f"tap residual RMS after correction <= {f.get('tap_rms_after_pa_max', '?')} Pa")
         elif o.label == "trajectory" and f:
             detail = f"hang time {f.get('hang_time_s')} s, max height {f.get('max_height_m')} m, lateral deviation {f.get('lateral_deviation_m')} m"
+        elif o.label == "dispersion" and f:
+            detail = (f"{f.get('samples')} samples: 95 % landing ellipse {f.get('ellipse95_semi_major_m')} x {f.get('ellipse95_semi_minor_m')} m, "
+                      f"tables' share of the landing variance {f.get('tables_share')}")
         elif o.label == "qa":
             detail = f"{out_dir}/qa/index.html ({f.get('figures_on_page', '?')} figures, {f.get('missing_on_page', 0)} missing)"
         else:

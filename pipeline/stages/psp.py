@@ -6,20 +6,17 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from ..config import PspParameters
 from ..errors import RawDataError
-from ..io.campaign import read_campaign
 from ..io.figures import save_figure
 from ..io.netcdf import write_dataset_atomic
 from ..io.run_cache import cache_key, file_identity
-from ..io.psp import find_conditions, read_markers, read_paint_calibration
+from ..io.psp import find_conditions
 from ..parallel import parallel_map
 from ..provenance import provenance_attrs
-from ..psp.calibration import CalibrationFitError, fit_paint_calibration
-from ..psp.campaign import ConditionJob, reduce_condition_job
+from ..psp.campaign import prepare_psp_campaign, reduce_condition_job
 from .report import StageReport
 
 
@@ -34,32 +31,13 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
     a condition whose files are unchanged is not reduced again."""
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
     report = StageReport("psp")
-    campaign = read_campaign(raw_dir)
-    if campaign.psp is None:
-        raise RawDataError(raw_dir / "campaign.toml", "no [psp] section: this campaign has no PSP data")
-    cam = campaign.psp.camera
-    camera_matrix, distortion = cam.matrix(), np.array(cam.distortion, dtype=float)
-    scale = campaign.psp.model_scale
-    semi_axes = np.array([campaign.model.length_m / 2, campaign.model.diameter_m / 2, campaign.model.diameter_m / 2]) * scale
-    _, markers = read_markers(raw_dir)
-    if len(markers) < parameters.min_markers:
-        # A campaign-level problem: no condition could find a pose, so say it once.
-        raise RawDataError(raw_dir / "psp" / "markers.csv", f"holds {len(markers)} markers; a camera pose needs at least {parameters.min_markers}")
-    t_k, p_pa, intensity, cal_path = read_paint_calibration(raw_dir)
-    try:
-        calibration = fit_paint_calibration(
-            t_k, p_pa, intensity,
-            p_ref_pa=campaign.psp.reference_pressure_pa,
-            t_ref_k=campaign.psp.reference_temperature_k,
-            degree=parameters.calibration_degree,
-        )
-    except CalibrationFitError as exc:
-        raise RawDataError(cal_path, f"cannot be fitted: {exc}") from None
+    setup = prepare_psp_campaign(raw_dir, parameters)
+    calibration = setup.calibration
     report.figures["paint_calibration_residual_rms"] = round(calibration.residual_rms, 6)
     folders = find_conditions(raw_dir) if conditions is None else sorted(Path(c) for c in conditions)
     if not folders:
         raise RawDataError(raw_dir / "psp" / "conditions", "no PSP condition folders")
-    shared_inputs = [raw_dir / "campaign.toml", raw_dir / "psp" / "markers.csv", cal_path]
+    shared_inputs = list(setup.shared_inputs)
     datasets = {}
     jobs, keys = [], {}
     for folder in folders:
@@ -69,7 +47,7 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
             datasets[folder] = cached
             continue
         keys[folder] = key
-        jobs.append(ConditionJob(folder, raw_dir, (cam.height_px, cam.width_px), camera_matrix, distortion, markers, semi_axes, calibration, parameters, tuple(shared_inputs)))
+        jobs.append(setup.job(folder))
     progress = lambda it, total=None: tqdm(it, total=total, disable=None, file=sys.stderr, leave=False, desc="PSP conditions", unit="condition")  # noqa: E731
     # One condition per job; serial unless asked (a condition's images fill the memory
     # bandwidth, and workers=None means every core).
@@ -96,6 +74,6 @@ def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), pl
         for ds in datasets.values():
             condition_hashes.update(json.loads(ds.attrs["input_sha256"]))
         prov = provenance_attrs("psp", condition_hashes, parameters.as_dict())
-        for name, fig in figs.psp_figures(datasets, calibration, (t_k, p_pa, intensity)).items():
+        for name, fig in figs.psp_figures(datasets, calibration, setup.chamber).items():
             report.products.append(save_figure(fig, qa / f"{name}.png", provenance=prov))
     return report

@@ -76,6 +76,34 @@ def _latest_run_table(out_dir):
     return rows, failures
 
 
+DISPERSION_CAPTIONS = {
+    "landing": ("Landing points on the pitch", "Every sample's landing point and the 95 % ellipse on a plan of the pitch (field axes: X_E down-field from the kicker's goal line, Y_E from the left touch line; 22 m, halfway and 10 m lines), and a close-up with the variance split. Good: an ellipse that fits the kick's purpose; a tables' share that is small means the tunnel's random errors do not limit the prediction."),
+    "hang_time": ("Hang time", "Histogram of the hang time over the samples. Good: a single hump around the nominal flight (paper Fig. 10: 4.2 s)."),
+    "spin": ("Lateral deviation against spin rate", "The kick's spread flown at each spin rate, with the table as measured and with C_Y set to zero: median, 5-95 % band and standard deviation. Where the two curves part, the seam side force adds to the spread; where they coincide, the kick's own spread (attitude, wind) dominates it."),
+}
+
+
+def _dispersion_section(out_dir: Path, qa_dir: Path) -> Section:
+    """The Monte Carlo of each kick: the landing ellipse and the split of its variance."""
+    section = Section("Dispersion")
+    summaries = _current(out_dir, "dispersion", "trajectory/*_dispersion.json")
+    if not summaries:
+        section.missing.append("No dispersion products (run make dispersion).")
+        return section
+    rows = []
+    for path in summaries:
+        s = json.loads(path.read_text())
+        e, share = s["ellipse95_m"], s["landing_variance_share"]
+        rows.append([s["name"], s["samples"], s["landed"], " ".join(f"{v:.2f}" for v in s["landing_mean_m"]), " ".join(f"{v:.2f}" for v in s["landing_std_m"]),
+                     f"{e['semi_major']:.2f} x {e['semi_minor']:.2f} at {e['angle_deg']:+.0f} deg", f"{s['hang_time_mean_s']:.3f} +- {s['hang_time_std_s']:.3f}",
+                     f"{100 * share['kick_spread']:.2f} %", f"{100 * share['tables']:.2f} %"])
+        for stem_part, (title, caption) in DISPERSION_CAPTIONS.items():
+            _figure(qa_dir, f"dispersion_{s['name']}_{stem_part}", f"{title}: {s['name']}", caption, section, "run make dispersion")
+    section.tables.append(("Monte Carlo of the kick's spread and the tables' standard errors",
+                           ["kick", "samples", "landed", "mean landing X, Y [m]", "std X, Y [m]", "95 % ellipse [m]", "hang time [s]", "variance: kick spread", "variance: tables"], rows))
+    return section
+
+
 def _calibration_section(out_dir: Path, qa_dir: Path) -> Section | None:
     """The balance calibration: residuals, terms kept and dropped, check loads (None when
     the campaign's calibration was neither fitted nor judged)."""
@@ -210,7 +238,7 @@ def run_qa(raw_dir, out_dir, *, live: LiveStatus | None = None) -> StageReport:
             continue  # a campaign with one angle of attack per lace angle has no alpha sweep
         _figure(qa_dir, stem, *CAPTIONS[stem], psp, "run make psp")
 
-    summaries = _current(out_dir, "trajectory", "trajectory/*.json")
+    summaries = [p for p in _current(out_dir, "trajectory", "trajectory/*.json") if not p.name.endswith("_dispersion.json")]
     if summaries:
         rows = []
         for path in summaries:
@@ -227,15 +255,16 @@ def run_qa(raw_dir, out_dir, *, live: LiveStatus | None = None) -> StageReport:
             rows = list(csv.reader(handle))
         flight.tables.append(("Spin sweep: lateral deviation at landing over the initial roll angle", rows[0], rows[1:]))
     _figure(qa_dir, "trajectory_spin_sweep", *CAPTIONS["trajectory_spin_sweep"], flight, "run make trajectory (it runs the sweep)")
+    dispersion = _dispersion_section(out_dir, qa_dir)
 
     page = render_report(
         f"QA report: campaign '{name}'",
         f"raw data {raw_dir} -> products {out_dir}; read this page before trusting the campaign",
-        [*([_live_section(live)] if live else []), overview, *([calibration] if calibration else []), balance, coefficients, psp, flight],
+        [*([_live_section(live)] if live else []), overview, *([calibration] if calibration else []), balance, coefficients, psp, flight, dispersion],
         refresh_s=live.refresh_s if live else None,
     )
     report.products.append(write_text_atomic(page, qa_dir / "index.html"))
-    sections = [s for s in (calibration, balance, coefficients, psp, flight) if s is not None]
+    sections = [s for s in (calibration, balance, coefficients, psp, flight, dispersion) if s is not None]
     report.figures["figures_on_page"] = sum(len(s.figures) for s in sections)
     report.figures["missing_on_page"] = sum(len(s.missing) for s in sections)
     report.figures["problems_on_page"] = len(failures)

@@ -21,10 +21,8 @@ from ..io.netcdf import read_dataset, write_dataset_atomic
 from ..provenance import cf_global_attrs, file_sha256, provenance_attrs
 from ..tables import validate_coefficient_table
 from ..trajectory.aerodynamics import CoefficientLookup
-from ..trajectory.batch import fly_kicks
 from ..trajectory.flight import FlightError, flight_dataset, flight_summary, simulate_flight
-from ..trajectory.integrator import kick_arrays
-from ..trajectory.products import INVALID_ROW, failure_lines, kick_table_dataset, spin_sweep
+from ..trajectory.products import failure_lines, fly_kick_table, spin_sweep
 from .report import StageReport
 
 
@@ -32,6 +30,12 @@ def load_lookup(path, *, side_force=True) -> tuple[CoefficientLookup, xr.Dataset
     """Read a coefficient table and turn it into the flight's lookup, or say why not."""
     path = Path(path)
     table = read_dataset(path)
+    return flight_lookup(table, path, side_force=side_force), table
+
+
+def flight_lookup(table: xr.Dataset, path, *, side_force=True) -> CoefficientLookup:
+    """The flight's lookup of a coefficient table, or a one-line ``ProductError`` naming
+    ``path`` (the table's file, or what stands for it) when a flight cannot use it."""
     problems = validate_coefficient_table(table)
     if problems:
         raise ProductError(path, "; ".join(problems))
@@ -42,7 +46,7 @@ def load_lookup(path, *, side_force=True) -> tuple[CoefficientLookup, xr.Dataset
         missing = int(np.count_nonzero(~np.isfinite(table[name].values)))
         if missing:
             raise ProductError(path, f"{name} has {missing} missing (NaN) grid points; a flight needs a complete table")
-    return CoefficientLookup.from_table(table, side_force=side_force), table
+    return CoefficientLookup.from_table(table, side_force=side_force)
 
 
 def _flight_product(kick, lookup, hashes, label, kick_path):
@@ -126,15 +130,10 @@ def run_kick_table(tables, kicks_path, out_dir, *, defaults: KickConfig | None =
     defaults = defaults or KickConfig()
     rows = read_kick_table(kicks_path)
     _, table = load_lookup(tables)
-    kicks = kick_arrays(rows.columns, len(rows.names), defaults)
-    valid = np.flatnonzero(rows.valid)
-    outcome = fly_kicks(kicks.take(valid), CoefficientLookup.from_table(table, side_force=defaults.simulation.side_force),
-                        max_time_s=defaults.simulation.max_time_s, workers=workers, scheduler=scheduler, progress=_progress(kicks_path.name))
-    full = outcome.placed(valid, kicks.n)
-    status = np.where(rows.valid, full.status, INVALID_ROW).astype(np.int8)
+    ds = fly_kick_table(table, rows, defaults, workers=workers, scheduler=scheduler, progress=_progress(kicks_path.name))
+    status = ds["status"].values
     for line in [*rows.problems, *failure_lines(kicks_path, rows.names, status)]:
         report.fail(line)
-    ds = kick_table_dataset(rows.names, kicks, full, status)
     hashes = {"tables": file_sha256(tables), "kicks": file_sha256(kicks_path)}
     ds.attrs.update(
         {
@@ -147,7 +146,7 @@ def run_kick_table(tables, kicks_path, out_dir, *, defaults: KickConfig | None =
         }
     )
     report.products.append(write_dataset_atomic(ds, out_dir / "trajectory" / f"{kicks_path.stem}.nc"))
-    report.figures.update({"kicks": kicks.n, "landed": int(np.count_nonzero(status == 0))})
+    report.figures.update({"kicks": len(rows.names), "landed": int(np.count_nonzero(status == 0))})
     return report
 
 
@@ -169,3 +168,53 @@ def _sweep_csv_text(sweep: xr.Dataset) -> str:
             f"{np.nanmean(sweep['hang_time'].values[k]):.3f}"
         )
     return "\n".join(lines) + "\n"
+
+
+def run_dispersion_stage(tables, kick_path, out_dir, *, samples=None, plots=True, workers=None, scheduler=None) -> StageReport:
+    """The Monte Carlo of a kick: ``trajectory/<name>_dispersion.{nc,json}`` and its figures."""
+    from ..trajectory.dispersion import dispersion_dataset, dispersion_summary, run_dispersion
+
+    out_dir, kick_path = Path(out_dir), Path(kick_path)
+    if samples is not None and not 2 <= samples <= 1_000_000:
+        raise ConfigError(None, f"--samples {samples}: a dispersion needs 2 to 1000000 samples")
+    report = StageReport("dispersion")
+    kick = read_kick(kick_path)
+    _, table = load_lookup(tables)
+    missing = [f"{name}_std_error" for name in ("CD", "CL", "CY", "CM") if f"{name}_std_error" not in table or not np.isfinite(table[f"{name}_std_error"].values).all()]
+    if missing and kick.dispersion.table_errors:
+        raise ProductError(tables, f"{', '.join(missing)} missing or not finite; the table errors cannot be drawn (or set table_errors = false)")
+    result = run_dispersion(kick, table, samples=samples, workers=workers, scheduler=scheduler, progress=_progress("dispersion"))
+    failed = int(np.count_nonzero(result.total.status != 0))
+    if failed:
+        report.fail(f"{kick_path}: {failed} of {result.samples} dispersion samples did not land within max_time_s = {kick.simulation.max_time_s:g} s (left out of the statistics)")
+    if failed == result.samples:
+        raise ConfigError(kick_path, "no dispersion sample landed")
+    summary = dispersion_summary(kick.name, result)
+    ds = dispersion_dataset(result)
+    hashes = {"tables": file_sha256(tables), "kick": file_sha256(kick_path)}
+    prov = provenance_attrs("trajectory", hashes, {"kick": dataclasses.asdict(kick), "samples": result.samples})
+    ds.attrs.update(
+        {
+            **cf_global_attrs(
+                f"Monte Carlo dispersion of kick '{kick.name}': its spread and the tables' standard errors",
+                "six-degree-of-freedom flights of drawn kicks on drawn tables (pipeline.trajectory.dispersion)",
+                "interfaces.md: Dispersion",
+            ),
+            **prov,
+        }
+    )
+    folder = out_dir / "trajectory"
+    report.products.append(write_dataset_atomic(ds, folder / f"{kick.name}_dispersion.nc"))
+    summary["provenance"] = {k: (json.loads(v) if k in ("input_sha256", "parameters") else v) for k, v in prov.items()}
+    report.products.append(write_json_atomic(summary, folder / f"{kick.name}_dispersion.json"))
+    report.figures.update({"samples": result.samples, "ellipse95_semi_major_m": summary["ellipse95_m"]["semi_major"],
+                           "ellipse95_semi_minor_m": summary["ellipse95_m"]["semi_minor"], "tables_share": summary["landing_variance_share"]["tables"]})
+    if plots:
+        from ..qa import dispersion as figs
+
+        qa = out_dir / "qa"
+        for suffix, fig in (("landing", figs.landing_plan(ds, summary)), ("hang_time", figs.hang_time_histogram(ds, summary))):
+            report.products.append(save_figure(fig, qa / f"dispersion_{kick.name}_{suffix}.png", provenance=prov))
+        if "spin_rate" in ds.coords:
+            report.products.append(save_figure(figs.lateral_against_spin(ds), qa / f"dispersion_{kick.name}_spin.png", provenance=prov))
+    return report

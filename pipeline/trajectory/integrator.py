@@ -168,6 +168,10 @@ class BatchOutcome:
     landing_y_m: np.ndarray
     status: np.ndarray
 
+    def take(self, index) -> "BatchOutcome":
+        """The outcomes at ``index`` (an integer array or a slice)."""
+        return BatchOutcome(*(getattr(self, f)[index] for f in BatchOutcome.__dataclass_fields__))
+
     def placed(self, index, n: int) -> "BatchOutcome":
         """These outcomes at rows ``index`` of ``n`` (NaN and status 1 elsewhere)."""
         fields = {}

@@ -10,7 +10,7 @@ import xarray as xr
 from ..config import KickConfig
 from .batch import fly_kicks, spin_sweep_arrays
 from .aerodynamics import CoefficientLookup
-from .integrator import STATUS_MEANINGS, BatchOutcome, KickArrays
+from .integrator import STATUS_MEANINGS, BatchOutcome, KickArrays, kick_arrays
 
 #: Status of a ``--kicks`` row whose values were refused (never flown).
 INVALID_ROW = 4
@@ -75,6 +75,21 @@ def kick_table_dataset(names, kicks: KickArrays, outcome: BatchOutcome, status: 
     outcome_variables(ds, kicks, outcome, "kick")
     ds["status"] = ("kick", np.asarray(status, dtype=np.int8), _flag_attrs())
     return ds
+
+
+def fly_kick_table(table: xr.Dataset, rows, defaults: KickConfig, *, workers=None, scheduler=None, progress=None) -> xr.Dataset:
+    """Fly the valid rows of a validated kicks table (:class:`pipeline.config.KickTable`).
+
+    Returns the ``<csv stem>.nc`` Dataset (without provenance); a refused row has status 4
+    and NaN outcomes.
+    """
+    kicks = kick_arrays(rows.columns, len(rows.names), defaults)
+    valid = np.flatnonzero(rows.valid)
+    lookup = CoefficientLookup.from_table(table, side_force=defaults.simulation.side_force)
+    outcome = fly_kicks(kicks.take(valid), lookup, max_time_s=defaults.simulation.max_time_s, workers=workers, scheduler=scheduler, progress=progress)
+    full = outcome.placed(valid, kicks.n)
+    status = np.where(rows.valid, full.status, INVALID_ROW).astype(np.int8)
+    return kick_table_dataset(rows.names, kicks, full, status)
 
 
 def failure_lines(where, names, status) -> list[str]:

@@ -340,4 +340,4 @@ def test_qa_alone_on_products(workspace, tiny_products, capfd):
     outcome = run_cli(["qa", "--raw", ws.raw, "--out", ws.out], capfd)
     record("qa-alone", "`qa` by itself on the products of an earlier `all`", "qa", outcome, ws)
     assert outcome.status == 0 and not outcome.lines, outcome.stderr
-    assert "figures_on_page 17" in outcome.stdout
+    assert "figures_on_page 20" in outcome.stdout  # 17, and the dispersion's three since issue 12

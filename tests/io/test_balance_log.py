@@ -120,3 +120,16 @@ def test_shape_mismatch(tmp_path):
     path = write_balance_log(tmp_path / "m.h5", np.zeros((500, 6), np.int16), np.zeros(499), _attrs())
     with pytest.raises(RawDataError, match="q_pa has shape"):
         read_balance_log(path)
+
+
+def test_one_line_errors_survive_a_worker_process():
+    # Regression: the header pass and PSP conditions run on the parallel map, and a
+    # refusal comes back pickled; an exception class with two arguments must rebuild.
+    import pickle
+
+    from pipeline.errors import ConfigError, ProductError, RawDataError
+    from pipeline.parallel import SchedulerError
+
+    for error in (RawDataError("/raw/r.h5", "bad"), ProductError("/t.nc", "NaN"), ConfigError(None, "x"), SchedulerError("tcp://h:1", "down")):
+        back = pickle.loads(pickle.dumps(error))
+        assert type(back) is type(error) and str(back) == str(error)

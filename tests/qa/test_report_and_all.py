@@ -25,7 +25,7 @@ CHROMIUM_FLAGS = [
 
 def _statuses(out):
     lines = out.splitlines()
-    return {m.group(1): m.group(2).strip() for m in (re.match(r"\s+(tables|psp|trajectory|qa)\s+(\S+(?: \(unchanged\))?)", line) for line in lines) if m}
+    return {m.group(1): m.group(2).strip() for m in (re.match(r"\s+(tables|psp|trajectory|dispersion|qa)\s+(\S+(?: \(unchanged\))?)", line) for line in lines) if m}
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +33,8 @@ def campaign_run(small_full_campaign, tmp_path_factory):
     out = tmp_path_factory.mktemp("all_out")
     kick = out.parent / "kick.toml"
     # The paper's kick with a 2 x 3 sweep: the default sweep (264 flights) adds nothing here.
-    kick.write_text(KICK.read_text() + "\n[sweep]\nspins_rev_s = [0.25, 2.0]\nrolls_deg = [0.0, 120.0, 240.0]\n")
+    text = KICK.read_text().replace("spin_study_samples = 100", "spin_study_samples = 10").replace("samples = 2000", "samples = 200")
+    kick.write_text(text + "\n[sweep]\nspins_rev_s = [0.25, 2.0]\nrolls_deg = [0.0, 120.0, 240.0]\n")
     return out, kick
 
 
@@ -41,7 +42,7 @@ def test_all_runs_every_stage_then_skips_them(campaign_run, small_full_campaign,
     out, kick = campaign_run
     assert main(["all", "--raw", str(small_full_campaign), "--out", str(out), "--kick", str(kick)]) == 0
     first = capsys.readouterr().out
-    assert _statuses(first) == {"tables": "ran", "psp": "ran", "trajectory": "ran", "qa": "ran"}, first
+    assert _statuses(first) == {"tables": "ran", "psp": "ran", "trajectory": "ran", "dispersion": "ran", "qa": "ran"}, first
     assert "hang time" in first and "registration RMS" in first and "wind-on runs reduced" in first
     assert len(first.splitlines()) < 25  # one screen
     assert main(["all", "--raw", str(small_full_campaign), "--out", str(out), "--kick", str(kick)]) == 0
@@ -51,7 +52,7 @@ def test_all_runs_every_stage_then_skips_them(campaign_run, small_full_campaign,
     kick.write_text(kick.read_text().replace("speed_mps = 25.0", "speed_mps = 24.0"))
     assert main(["all", "--raw", str(small_full_campaign), "--out", str(out), "--kick", str(kick)]) == 0
     third = _statuses(capsys.readouterr().out)
-    assert third == {"tables": "skipped (unchanged)", "psp": "skipped (unchanged)", "trajectory": "ran", "qa": "ran"}, third
+    assert third == {"tables": "skipped (unchanged)", "psp": "skipped (unchanged)", "trajectory": "ran", "dispersion": "ran", "qa": "ran"}, third
     # A damaged product is noticed and re-made.
     (out / "tables" / "coefficients.nc").write_bytes(b"broken")
     assert main(["all", "--raw", str(small_full_campaign), "--out", str(out), "--kick", str(kick)]) == 0
