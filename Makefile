@@ -9,7 +9,7 @@ OUT    ?= processed
 KICK   ?= kicks/paper-fig10.toml
 STAMP  := $(VENV)/.installed
 
-.PHONY: all venv demo watch check calibration tables psp trajectory dispersion qa test reliability benchmark clean
+.PHONY: all venv demo watch check calibration tables psp trajectory dispersion qa docs lint test reliability benchmark clean
 
 # Every stage in order; a stage whose inputs and parameters are unchanged is skipped.
 all: demo
@@ -20,7 +20,7 @@ venv: $(STAMP)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet -e '.[test,docs,dev]'
 	touch $(STAMP)
 
 # The demo campaign is written only when $(RAW) holds no campaign.toml.
@@ -54,6 +54,17 @@ dispersion: tables
 qa: calibration tables psp trajectory dispersion
 	$(PY) -m pipeline qa --raw $(RAW) --out $(OUT)
 
+# Reference documentation: API pages from the docstrings, the examples executed.
+docs: $(STAMP)
+	$(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
+	@echo "docs/_build/html/index.html"
+
+# ruff (lint and format) and mypy, as pre-commit runs them.
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
+
 test: $(STAMP)
 	$(PY) -m pytest -q
 
@@ -68,4 +79,4 @@ benchmark: tables
 	$(PY) benchmarks/bench_psp.py --raw $(RAW)
 
 clean:
-	rm -rf $(OUT)
+	rm -rf $(OUT) docs/_build

@@ -44,8 +44,10 @@ def main():
         run_psp(args.raw, out, plots=False)
         stage = time.perf_counter() - start
     n = len(folders)
-    print(f"{n} conditions, {len(frames)} frames: read floor {floor:.2f} s ({floor / n:.2f} s a condition), "
-          f"stage {stage:.2f} s ({stage / n:.2f} s a condition, {stage / floor:.1f} x the floor)")
+    print(
+        f"{n} conditions, {len(frames)} frames: read floor {floor:.2f} s ({floor / n:.2f} s a condition), "
+        f"stage {stage:.2f} s ({stage / n:.2f} s a condition, {stage / floor:.1f} x the floor)"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         rng = np.random.default_rng(20261214)
         base = rng.integers(1000, 40000, (args.large_size, args.large_size), dtype=np.uint16)
@@ -57,9 +59,11 @@ def main():
         stack = mean_stack(paths)
         seconds = time.perf_counter() - start
         size_gb = args.large_frames * args.large_size**2 * 2 / 1e9
-        print(f"large stack {args.large_frames} x {args.large_size}^2 ({size_gb:.2f} GB of uint16): streamed mean in {seconds:.2f} s, "
-              f"peak RSS {max(_rss_mb(), before):.0f} MB (the stack itself would be {size_gb * 1e3:.0f} MB as uint16, "
-              f"{size_gb * 4e3:.0f} MB as float64); mean {stack.mean.mean():.1f}")
+        print(
+            f"large stack {args.large_frames} x {args.large_size}^2 ({size_gb:.2f} GB of uint16): streamed mean in {seconds:.2f} s, "
+            f"peak RSS {max(_rss_mb(), before):.0f} MB (the stack itself would be {size_gb * 1e3:.0f} MB as uint16, "
+            f"{size_gb * 4e3:.0f} MB as float64); mean {stack.mean.mean():.1f}"
+        )
         # The same frames as one multi-page TIFF (off.tif), averaged in a fresh process so
         # its peak memory is the stack reader's alone.
         import cv2
@@ -73,8 +77,10 @@ def main():
             "print(f'{time.perf_counter() - t:.2f} {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} {m.count}')"
         )
         seconds, peak, count = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-        print(f"multi-page stack off.tif ({count} pages, {stack_path.stat().st_size / 1e9:.2f} GB): streamed mean in {seconds} s, "
-              f"peak RSS of that process {peak} MB")
+        print(
+            f"multi-page stack off.tif ({count} pages, {stack_path.stat().st_size / 1e9:.2f} GB): streamed mean in {seconds} s, "
+            f"peak RSS of that process {peak} MB"
+        )
 
 
 if __name__ == "__main__":

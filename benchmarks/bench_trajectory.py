@@ -18,9 +18,9 @@ import numpy as np
 
 from pipeline.config import KickConfig
 from pipeline.stages.trajectory import load_lookup
+from pipeline.trajectory.aerodynamics import CoefficientLookup
 from pipeline.trajectory.batch import fly_kicks
 from pipeline.trajectory.flight import simulate_flight
-from pipeline.trajectory.aerodynamics import CoefficientLookup
 from pipeline.trajectory.integrator import ensure_compiled, fly_batch, kick_arrays
 
 
@@ -48,7 +48,9 @@ def main():
     start = time.perf_counter()
     outcome = fly_batch(kicks, grid)
     kernel = time.perf_counter() - start
-    print(f"numba kernel, {n} kicks:    {kernel / n * 1e3:7.3f} ms a kick ({single / (kernel / n):.0f}x the solve_ivp path), {int((outcome.status != 0).sum())} not landed")
+    print(
+        f"numba kernel, {n} kicks:    {kernel / n * 1e3:7.3f} ms a kick ({single / (kernel / n):.0f}x the solve_ivp path), {int((outcome.status != 0).sum())} not landed"
+    )
     cores = os.cpu_count() or 1
     start = time.perf_counter()
     fly_kicks(kicks, grid, workers=cores)

@@ -37,6 +37,7 @@ def __getattr__(name):
 def __dir__():
     return sorted(set(globals()) | _API | _CONFIG)
 
+
 __all__ = [
     "__version__",
     "open_table",

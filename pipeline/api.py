@@ -22,7 +22,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -33,9 +33,9 @@ from .io.kick import read_kick
 from .io.netcdf import read_dataset
 from .tables import validate_coefficient_table
 
-PathType = Union[str, PathLike]
-TableLike = Union[xr.Dataset, PathType]
-KickLike = Union[KickConfig, Mapping, PathType, None]
+PathType = str | PathLike
+TableLike = xr.Dataset | str | PathLike
+KickLike = KickConfig | Mapping | str | PathLike | None
 
 __all__ = ["Flight", "Dispersion", "open_table", "fly", "fly_many", "disperse", "reduce_balance", "reduce_psp"]
 
@@ -221,8 +221,9 @@ class Dispersion:
     summary: dict
 
 
-def disperse(table: TableLike, kick: KickLike = None, *, samples: int | None = None, seed: int | None = None,
-             workers: int | None = None, scheduler: str | None = None) -> Dispersion:
+def disperse(
+    table: TableLike, kick: KickLike = None, *, samples: int | None = None, seed: int | None = None, workers: int | None = None, scheduler: str | None = None
+) -> Dispersion:
     """The Monte Carlo dispersion of a kick (the ``dispersion`` command).
 
     Parameters
@@ -246,8 +247,9 @@ def disperse(table: TableLike, kick: KickLike = None, *, samples: int | None = N
     return Dispersion(dispersion_dataset(result), dispersion_summary(config.name, result))
 
 
-def reduce_balance(raw: PathType, *, parameters: ReductionParameters = ReductionParameters(), workers: int | None = None,
-                   scheduler: str | None = None) -> tuple[xr.Dataset, xr.Dataset]:
+def reduce_balance(
+    raw: PathType, *, parameters: ReductionParameters = ReductionParameters(), workers: int | None = None, scheduler: str | None = None
+) -> tuple[xr.Dataset, xr.Dataset]:
     """Reduce a campaign's balance logs in memory (the ``tables`` command, nothing written).
 
     Parameters
@@ -302,8 +304,8 @@ def reduce_psp(raw: PathType, condition: str, *, parameters: PspParameters = Psp
     if not folder.is_dir():
         raise RawDataError(folder, "no such PSP condition")
     outcome = reduce_condition_job(prepare_psp_campaign(raw, parameters).job(folder))
-    if outcome.failure is not None:
-        raise ReductionError(outcome.failure)
+    if outcome.dataset is None:
+        raise ReductionError(outcome.failure or f"{folder}: not reduced")
     return outcome.dataset
 
 

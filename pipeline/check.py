@@ -29,7 +29,8 @@ class CheckResult:
 
 def _logs(raw_dir: Path, result: CheckResult):
     paths = find_balance_logs(raw_dir)
-    logs, seen = [], {}
+    logs: list = []
+    seen: dict[str, Path] = {}
     for path in paths:
         try:
             log = read_balance_log(path)
@@ -43,8 +44,9 @@ def _logs(raw_dir: Path, result: CheckResult):
         clipped = clipped_samples(log)
         if clipped:
             result.problems.append(f"{path}: {clipped} clipped samples (A/D at its rail); the run would be rejected")
-        if log.kind == "wind_on" and not np.mean(log.q_pa) > 0:
-            result.problems.append(f"{path}: wind_on run with no dynamic pressure (mean q_pa {np.mean(log.q_pa):.3g} Pa)")
+        q_mean = float(np.mean(np.asarray(log.q_pa)))
+        if log.kind == "wind_on" and not q_mean > 0:
+            result.problems.append(f"{path}: wind_on run with no dynamic pressure (mean q_pa {q_mean:.3g} Pa)")
         logs.append(log)
     if not paths:
         return logs
@@ -58,13 +60,15 @@ def _logs(raw_dir: Path, result: CheckResult):
     wind_on = [log for log in logs if log.kind == "wind_on"]
     paired = 0
     for log in wind_on:
-        off = by_id.get(log.wind_off_run)
+        off = by_id.get(str(log.wind_off_run))
         if off is None:
             result.problems.append(f"{log.path}: its wind-off run {log.wind_off_run!r} is not in the campaign (or could not be read)")
         elif off.kind != "wind_off":
             result.problems.append(f"{log.path}: its wind-off run {log.wind_off_run!r} is a {off.kind} acquisition")
         elif not same_attitude(off, log):
-            result.problems.append(f"{log.path}: its wind-off run {off.run_id} is at alpha {off.alpha_deg:g}, sigma {off.sigma_deg:g}, not {log.alpha_deg:g}, {log.sigma_deg:g}")
+            result.problems.append(
+                f"{log.path}: its wind-off run {off.run_id} is at alpha {off.alpha_deg:g}, sigma {off.sigma_deg:g}, not {log.alpha_deg:g}, {log.sigma_deg:g}"
+            )
         else:
             paired += 1
     zeros = sorted(log.mid_time_s for log in logs if log.kind == "no_load")
@@ -132,7 +136,9 @@ def _psp(raw_dir: Path, campaign, result: CheckResult):
                     name = frame if isinstance(frame, Path) else f"{frame.path} page {frame.index}"
                     result.problems.append(f"{name}: size {image.shape[1]}x{image.shape[0]}, the camera is {shape[1]}x{shape[0]}")
         layout = "stacks" if meta.frames["on"] and not isinstance(meta.frames["on"][0], Path) else "frames"
-        lines.append(f"  {meta.id}: alpha {meta.alpha_deg:g}, sigma {meta.sigma_deg:g} ({meta.surface}); {counts['dark']} dark, {counts['off']} wind-off, {counts['on']} wind-on {layout}; {len(meta.taps)} taps")
+        lines.append(
+            f"  {meta.id}: alpha {meta.alpha_deg:g}, sigma {meta.sigma_deg:g} ({meta.surface}); {counts['dark']} dark, {counts['off']} wind-off, {counts['on']} wind-on {layout}; {len(meta.taps)} taps"
+        )
     result.summary.append(f"psp: {len(folders)} conditions")
     result.summary.extend(lines)
 
@@ -152,12 +158,14 @@ def check_campaign(raw_dir) -> CheckResult:
             given = read_calibration(raw_dir)
             resolved = resolve_calibration(raw_dir, given)
             line = f"calibration: {given.form} form"
-            if resolved.judged is not None:
+            if resolved.judged is not None and resolved.loadings is not None:
                 check = resolved.judged.two_sigma_check_pct
                 worst = f"{np.nanmax(check):.3f} %" if np.isfinite(check).any() else "no check loads"
                 line += f"; {loadings_path(raw_dir, given).name}: {len(resolved.loadings.check)} load points, check loads within {worst} of capacity (2 sigma)"
                 if resolved.judged.outlier.any():
-                    result.problems.append(f"{loadings_path(raw_dir, given)}: {int(resolved.judged.outlier.sum())} load points are outliers (output residual above 2.5 micro-V/V): rows {', '.join(map(str, resolved.loadings.row[resolved.judged.outlier][:10]))}")
+                    result.problems.append(
+                        f"{loadings_path(raw_dir, given)}: {int(resolved.judged.outlier.sum())} load points are outliers (output residual above 2.5 micro-V/V): rows {', '.join(map(str, resolved.loadings.row[resolved.judged.outlier][:10]))}"
+                    )
             result.summary.append(line)
         except PipelineError as exc:
             result.problems.append(str(exc))

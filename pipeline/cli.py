@@ -10,9 +10,8 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from pathlib import Path
-
 from contextlib import contextmanager
+from pathlib import Path
 
 from . import __version__
 from .errors import ConfigError, PipelineError, RawDataError
@@ -114,13 +113,20 @@ def _cmd_trajectory(args) -> int:
     if args.kicks:
         return _run_one(args.out, lambda: kicks_spec(args.tables, args.kicks, args.out, kick_path=args.kick, workers=args.workers, scheduler=args.scheduler))
     kick = args.kick or "kicks/paper-fig10.toml"
-    return _run_one(args.out, lambda: trajectory_spec(args.tables, kick, args.out, plots=args.plots, sweep=args.sweep, workers=args.workers, scheduler=args.scheduler))
+    return _run_one(
+        args.out, lambda: trajectory_spec(args.tables, kick, args.out, plots=args.plots, sweep=args.sweep, workers=args.workers, scheduler=args.scheduler)
+    )
 
 
 def _cmd_dispersion(args) -> int:
     from .stages.all import dispersion_spec
 
-    return _run_one(args.out, lambda: dispersion_spec(args.tables, args.kick, args.out, samples=args.samples, plots=not args.no_plots, workers=args.workers, scheduler=args.scheduler))
+    return _run_one(
+        args.out,
+        lambda: dispersion_spec(
+            args.tables, args.kick, args.out, samples=args.samples, plots=not args.no_plots, workers=args.workers, scheduler=args.scheduler
+        ),
+    )
 
 
 def _cmd_qa(args) -> int:
@@ -186,8 +192,16 @@ def _cmd_watch(args) -> int:
 
     raw = _campaign_folder(args.raw)
     with _writing(args.out):
-        watch(raw, args.out, poll_s=args.poll_interval, settle_s=args.settle, polling=args.poll, plots=not args.no_plots,
-              emit_problem=lambda line: print(line, file=sys.stderr, flush=True), emit_status=lambda line: print(line, flush=True))
+        watch(
+            raw,
+            args.out,
+            poll_s=args.poll_interval,
+            settle_s=args.settle,
+            polling=args.poll,
+            plots=not args.no_plots,
+            emit_problem=lambda line: print(line, file=sys.stderr, flush=True),
+            emit_status=lambda line: print(line, flush=True),
+        )
     return EXIT_OK
 
 
@@ -200,8 +214,12 @@ def _cmd_info(args) -> int:
 
 
 def _with_engine(parser):
-    parser.add_argument("--workers", type=int, default=None, metavar="N", help="local processes (default: every core; 1 for serial), or the workers of --scheduler local")
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running dask.distributed scheduler (tcp://host:8786), or 'local' for a LocalCluster")
+    parser.add_argument(
+        "--workers", type=int, default=None, metavar="N", help="local processes (default: every core; 1 for serial), or the workers of --scheduler local"
+    )
+    parser.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="a running dask.distributed scheduler (tcp://host:8786), or 'local' for a LocalCluster"
+    )
     return parser
 
 
@@ -222,7 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=_cmd_demo)
 
     for name, help_text, func in (
-        ("calibrate", "balance calibration: fit the rig's loading schedule (form \"fit\") or judge the given one on it", _cmd_calibrate),
+        ("calibrate", 'balance calibration: fit the rig\'s loading schedule (form "fit") or judge the given one on it', _cmd_calibrate),
         ("tables", "balance logs -> runs.nc and the alpha-sigma coefficient table", _cmd_tables),
         ("psp", "PSP conditions -> C_P maps (one NetCDF per condition)", _cmd_psp),
     ):

@@ -9,8 +9,9 @@ one-line reasons.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -177,7 +178,7 @@ def campaign_from_mapping(doc: Mapping[str, Any], where) -> CampaignConfig:
     tunnel = _table(doc, "tunnel", where)
     test_section = tunnel.get("test_section", "open-jet")
     if test_section not in ("open-jet", "closed"):
-        raise RawDataError(where, f"'tunnel.test_section' must be \"open-jet\" or \"closed\", got {test_section!r}")
+        raise RawDataError(where, f'\'tunnel.test_section\' must be "open-jet" or "closed", got {test_section!r}')
     nozzle = {k: _number(tunnel, k, where, default=math.nan, low=1e-3, high=1e3, label=f"tunnel.{k}") for k in ("nozzle_width_m", "nozzle_height_m")}
     psp_cfg = None
     if "psp" in doc:
@@ -190,8 +191,8 @@ def campaign_from_mapping(doc: Mapping[str, Any], where) -> CampaignConfig:
             reference_pressure_pa=_positive_float(psp, "reference_pressure_pa", where),
             reference_temperature_k=_positive_float(psp, "reference_temperature_k", where),
             camera=CameraConfig(
-                width_px=_number(cam, "width_px", where, low=8, high=65536, integer=True, label="psp.camera.width_px"),
-                height_px=_number(cam, "height_px", where, low=8, high=65536, integer=True, label="psp.camera.height_px"),
+                width_px=int(_number(cam, "width_px", where, low=8, high=65536, integer=True, label="psp.camera.width_px")),
+                height_px=int(_number(cam, "height_px", where, low=8, high=65536, integer=True, label="psp.camera.height_px")),
                 fx_px=_positive_float(cam, "fx_px", where),
                 fy_px=_positive_float(cam, "fy_px", where),
                 cx_px=_number(cam, "cx_px", where, label="psp.camera.cx_px"),
@@ -296,7 +297,7 @@ def calibration_from_mapping(doc: Mapping[str, Any], where) -> BalanceCalibratio
         channels=channels,
         loads=loads,
         capacity=capacity,
-        max_iterations=max_iterations,
+        max_iterations=int(max_iterations),
         tolerance=tolerance,
         model_centre_m=centre,
         misalignment_deg=misalignment,  # type: ignore[arg-type]
@@ -316,9 +317,9 @@ def calibration_document(calibration: BalanceCalibration) -> dict[str, Any]:
         "output_unit": "mV/V",
     }
     if calibration.form == "forward":
-        doc.update({"C1": calibration.c1.tolist(), "C2": calibration.c2.tolist()})
+        doc.update({"C1": np.asarray(calibration.c1).tolist(), "C2": np.asarray(calibration.c2).tolist()})
     elif calibration.form == "inverse":
-        doc.update({"K1": calibration.k1.tolist(), "K2": calibration.k2.tolist()})
+        doc.update({"K1": np.asarray(calibration.k1).tolist(), "K2": np.asarray(calibration.k2).tolist()})
     else:
         doc["loadings"] = calibration.loadings
     doc.update(
@@ -651,13 +652,19 @@ def kick_from_mapping(doc: Mapping[str, Any], where=None) -> KickConfig:
 
 #: Columns of a ``--kicks`` table (interfaces.md "Many kicks") and the kick key each is.
 KICK_COLUMNS = {
-    "x_m": ("initial", "position_m", 0), "y_m": ("initial", "position_m", 1), "z_m": ("initial", "position_m", 2),
-    **{key: ("initial", key, None) for key in (
-        "speed_mps", "elevation_deg", "azimuth_deg", "spin_rev_s", "spin_elevation_deg",
-        "spin_azimuth_deg", "yaw_deg", "pitch_deg", "roll_deg")},
+    "x_m": ("initial", "position_m", 0),
+    "y_m": ("initial", "position_m", 1),
+    "z_m": ("initial", "position_m", 2),
+    **{
+        key: ("initial", key, None)
+        for key in ("speed_mps", "elevation_deg", "azimuth_deg", "spin_rev_s", "spin_elevation_deg", "spin_azimuth_deg", "yaw_deg", "pitch_deg", "roll_deg")
+    },
     **{key: ("ball", key, None) for key in ("mass_kg", "inertia_longitudinal_kg_m2", "inertia_transverse_kg_m2")},
-    "density_kg_m3": ("air", "density_kg_m3", None), "gravity_mps2": ("air", "gravity_mps2", None),
-    "wind_x_mps": ("air", "wind_mps", 0), "wind_y_mps": ("air", "wind_mps", 1), "wind_z_mps": ("air", "wind_mps", 2),
+    "density_kg_m3": ("air", "density_kg_m3", None),
+    "gravity_mps2": ("air", "gravity_mps2", None),
+    "wind_x_mps": ("air", "wind_mps", 0),
+    "wind_y_mps": ("air", "wind_mps", 1),
+    "wind_z_mps": ("air", "wind_mps", 2),
 }
 
 
@@ -785,8 +792,16 @@ IMPORT_SOURCES = ("tdms", "lvm", "csv")
 BRIDGE_UNITS = ("V", "mV/V", "counts")
 #: Run attributes of raw-format.md the map may say where to find, and whether numeric.
 RUN_ATTRIBUTES = {
-    "run_id": False, "kind": False, "alpha_deg": True, "sigma_deg": True, "start_utc": False,
-    "wind_off_run": False, "p_atm_pa": True, "t_air_k": True, "speed_nominal_mps": True, "sample_rate_hz": True,
+    "run_id": False,
+    "kind": False,
+    "alpha_deg": True,
+    "sigma_deg": True,
+    "start_utc": False,
+    "wind_off_run": False,
+    "p_atm_pa": True,
+    "t_air_k": True,
+    "speed_nominal_mps": True,
+    "sample_rate_hz": True,
 }
 
 
@@ -829,7 +844,11 @@ def import_map_from_mapping(doc: Mapping[str, Any], where) -> ImportMap:
         gain = None
         if "gain" in bridges:
             raw = bridges["gain"]
-            gain = _vector(bridges, "gain", where, lengths=(6,), label="bridges.gain") if isinstance(raw, list) else np.full(6, _number(bridges, "gain", where, label="bridges.gain"))
+            gain = (
+                _vector(bridges, "gain", where, lengths=(6,), label="bridges.gain")
+                if isinstance(raw, list)
+                else np.full(6, _number(bridges, "gain", where, label="bridges.gain"))
+            )
             if np.any(gain <= 0):
                 raise ConfigError(where, "'bridges.gain' must be positive")
         excitation = _number(bridges, "excitation_v", where, default=None, low=1e-3, high=100.0, label="bridges.excitation_v")
@@ -837,9 +856,9 @@ def import_map_from_mapping(doc: Mapping[str, Any], where) -> ImportMap:
         bits = _number(bridges, "adc_bits", where, default=None, low=2, high=32, integer=True, label="bridges.adc_bits")
         adc_range = _number(bridges, "adc_range_v", where, default=None, low=1e-6, high=1e3, label="bridges.adc_range_v")
         if unit == "V" and (gain is None or excitation is None):
-            raise ConfigError(where, "unit \"V\" needs bridges.gain and bridges.excitation_v")
+            raise ConfigError(where, 'unit "V" needs bridges.gain and bridges.excitation_v')
         if unit == "counts" and None in (gain, excitation, bits, adc_range):
-            raise ConfigError(where, "unit \"counts\" needs bridges.gain, excitation_v, adc_bits and adc_range_v")
+            raise ConfigError(where, 'unit "counts" needs bridges.gain, excitation_v, adc_bits and adc_range_v')
         if clip is not None and (gain is None or excitation is None):
             raise ConfigError(where, "bridges.clip_v needs bridges.gain and bridges.excitation_v (to turn volts into mV/V)")
         pressure = _table(doc, "dynamic_pressure", where, required=True)
@@ -855,17 +874,17 @@ def import_map_from_mapping(doc: Mapping[str, Any], where) -> ImportMap:
         raise ConfigError(where, f"[run] has unknown keys {sorted(unknown)} (known: {', '.join(RUN_ATTRIBUTES)})")
     for key, spec in run.items():
         if isinstance(spec, bool) or not isinstance(spec, (int, float, str)):
-            raise ConfigError(where, f"'run.{key}' must be a number, a string, \"property:NAME\" or \"filename:REGEX\"")
+            raise ConfigError(where, f'\'run.{key}\' must be a number, a string, "property:NAME" or "filename:REGEX"')
         if spec == "channel" and key != "sample_rate_hz":
             raise ConfigError(where, f"'run.{key}' = \"channel\" is only for sample_rate_hz")
         if isinstance(spec, str) and spec.startswith("filename:"):
             import re
 
             try:
-                re.compile(spec[len("filename:"):])
+                re.compile(spec[len("filename:") :])
             except re.error as exc:
                 raise ConfigError(where, f"'run.{key}': bad regular expression ({exc})") from None
     for key in ("run_id", "kind", "start_utc", "sample_rate_hz"):
         if key not in run:
             raise ConfigError(where, f"[run] must say where to find '{key}'")
-    return ImportMap(source, channels, unit, gain, excitation, clip, bits, adc_range, q_channel, q_constant, dict(run))
+    return ImportMap(source, channels, unit, gain, excitation, clip, None if bits is None else int(bits), adc_range, q_channel, q_constant, dict(run))

@@ -21,8 +21,8 @@ import atexit
 import logging
 import multiprocessing as mp
 import os
+from collections.abc import Callable, Sequence
 from functools import partial
-from typing import Callable, Sequence
 
 from threadpoolctl import threadpool_limits
 
@@ -67,8 +67,11 @@ def _client(scheduler: str, workers: int | None):
     try:
         if scheduler == LOCAL_CLUSTER:
             cluster = LocalCluster(
-                n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                dashboard_address=None, silence_logs=logging.ERROR,
+                n_workers=workers or os.cpu_count() or 1,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
             )
             client = Client(cluster)
         else:

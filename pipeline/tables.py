@@ -104,14 +104,21 @@ def build_coefficient_table(
         # The coefficient dimension has no coordinate variable (CF checkers expect numeric,
         # monotonic coordinates); its order is in the variable's attributes.
         ds = ds.assign_coords(
-            calibration_mode=("calibration_mode", np.arange(gridded_modes.shape[-1], dtype=np.int32), {"long_name": "independent standard mode of the fitted calibration's error"}),
+            calibration_mode=(
+                "calibration_mode",
+                np.arange(gridded_modes.shape[-1], dtype=np.int32),
+                {"long_name": "independent standard mode of the fitted calibration's error"},
+            ),
         )
         ds["calibration_modes"] = (
             ("alpha", "sigma", "coefficient", "calibration_mode"),
             gridded_modes,
-            {"long_name": "change of each coefficient per unit standard normal mode of the calibration error (common to every point)", "units": "1",
-             "coefficient_order": " ".join(COEFFICIENT_NAMES),
-             "comment": "coefficient error = sum over modes of calibration_modes * w, w ~ N(0, 1) drawn once for the whole table (pipeline.balance.uncertainty)"},
+            {
+                "long_name": "change of each coefficient per unit standard normal mode of the calibration error (common to every point)",
+                "units": "1",
+                "coefficient_order": " ".join(COEFFICIENT_NAMES),
+                "comment": "coefficient error = sum over modes of calibration_modes * w, w ~ N(0, 1) drawn once for the whole table (pipeline.balance.uncertainty)",
+            },
         )
         for c, name in enumerate(COEFFICIENT_NAMES):
             ds[f"{name}_calibration_std_error"] = (
@@ -159,7 +166,7 @@ def validate_coefficient_table(ds: xr.Dataset) -> list[str]:
     for key in ("reference_area_m2", "reference_length_m"):
         value = ds.attrs.get(key)
         try:
-            ok = float(value) > 0
+            ok = value is not None and float(value) > 0
         except (TypeError, ValueError):
             ok = False
         if not ok:

@@ -27,10 +27,10 @@ from __future__ import annotations
 import signal
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Callable
 
 from .errors import PipelineError, RawDataError
 from .io.balance_log import read_balance_log_header
@@ -94,7 +94,7 @@ def _header(state: WatchState, path: Path):
 
 
 def _utc() -> str:
-    return datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M:%S")
+    return datetime.now(UTC).strftime("%Y-%m-%d %H:%M:%S")
 
 
 def complete_logs(state: WatchState, raw_dir: Path, now: float, settle_s: float):
@@ -145,7 +145,19 @@ def _print_new(state: WatchState, lines, emit) -> None:
             emit(line)
 
 
-def update(raw_dir: Path, out_dir: Path, state: WatchState, cache: RunCache, *, now: float, settle_s: float, plots: bool, emit_problem: Callable, emit_status: Callable, started: str) -> bool:
+def update(
+    raw_dir: Path,
+    out_dir: Path,
+    state: WatchState,
+    cache: RunCache,
+    *,
+    now: float,
+    settle_s: float,
+    plots: bool,
+    emit_problem: Callable,
+    emit_status: Callable,
+    started: str,
+) -> bool:
     """One scan: reduce what became complete, rewrite the products and the page.
 
     Returns whether anything was reduced.
@@ -175,8 +187,10 @@ def update(raw_dir: Path, out_dir: Path, state: WatchState, cache: RunCache, *, 
         changed = True
         f = outcome.figures
         state.provisional = f.get("runs_zero_extrapolated", 0)
-        emit_status(f"{_utc()} tables: {f.get('runs_reduced', 0)} wind-on runs reduced, {f.get('runs_rejected', 0)} rejected, "
-                    f"{len(waiting)} waiting; {len(new)} new file(s), {cache.misses} reductions so far")
+        emit_status(
+            f"{_utc()} tables: {f.get('runs_reduced', 0)} wind-on runs reduced, {f.get('runs_rejected', 0)} rejected, "
+            f"{len(waiting)} waiting; {len(new)} new file(s), {cache.misses} reductions so far"
+        )
     if conditions and condition_key != state.reduced_conditions:
         new = [c for c, _ in condition_key if state.reduced_conditions is None or c not in dict(state.reduced_conditions)]
         outcome = execute(psp_spec(raw_dir, out_dir, plots=plots, conditions=conditions, cache=cache), out_dir)
@@ -186,7 +200,12 @@ def update(raw_dir: Path, out_dir: Path, state: WatchState, cache: RunCache, *, 
         changed = True
         emit_status(f"{_utc()} psp: {outcome.figures.get('conditions_processed', 0)} conditions reduced")
     if state.provisional:
-        waiting.append((f"{state.provisional} reduced runs", "provisional: their zero is held from the last no-load acquisition; they are redone when the next one arrives"))
+        waiting.append(
+            (
+                f"{state.provisional} reduced runs",
+                "provisional: their zero is held from the last no-load acquisition; they are redone when the next one arrives",
+            )
+        )
     if changed or waiting != state.waiting:
         state.waiting = waiting
         live = LiveStatus(started, tuple(state.arrived), tuple(state.waiting), tuple(state.rejected))
@@ -195,8 +214,18 @@ def update(raw_dir: Path, out_dir: Path, state: WatchState, cache: RunCache, *, 
     return changed
 
 
-def watch(raw_dir, out_dir, *, poll_s: float = 0.5, settle_s: float = 1.0, polling: bool = False, plots: bool = True,
-          stop: threading.Event | None = None, emit_problem: Callable = print, emit_status: Callable = print) -> WatchState:
+def watch(
+    raw_dir,
+    out_dir,
+    *,
+    poll_s: float = 0.5,
+    settle_s: float = 1.0,
+    polling: bool = False,
+    plots: bool = True,
+    stop: threading.Event | None = None,
+    emit_problem: Callable = print,
+    emit_status: Callable = print,
+) -> WatchState:
     """Reduce what is in ``raw_dir``, then every file that completes, until ``stop`` is set.
 
     Returns the final :class:`WatchState`. SIGINT and SIGTERM (in the main thread) set
@@ -218,12 +247,17 @@ def watch(raw_dir, out_dir, *, poll_s: float = 0.5, settle_s: float = 1.0, polli
         def on_any_event(self, event):
             wake.set()
 
-    observer = (PollingObserver(timeout=max(poll_s, 0.5)) if polling else Observer())
+    observer = PollingObserver(timeout=max(poll_s, 0.5)) if polling else Observer()
     observer.schedule(_Wake(), str(raw_dir), recursive=True)
     observer.start()
     if threading.current_thread() is threading.main_thread():
+
+        def _stop(*_):
+            stop.set()
+            wake.set()
+
         for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda *_: (stop.set(), wake.set()))
+            signal.signal(sig, _stop)
     state = WatchState()
     cache = RunCache(out_dir)
     started = _utc()
@@ -231,8 +265,18 @@ def watch(raw_dir, out_dir, *, poll_s: float = 0.5, settle_s: float = 1.0, polli
     try:
         while not stop.is_set():
             try:
-                update(raw_dir, out_dir, state, cache, now=time.monotonic(), settle_s=settle_s, plots=plots,
-                       emit_problem=emit_problem, emit_status=emit_status, started=started)
+                update(
+                    raw_dir,
+                    out_dir,
+                    state,
+                    cache,
+                    now=time.monotonic(),
+                    settle_s=settle_s,
+                    plots=plots,
+                    emit_problem=emit_problem,
+                    emit_status=emit_status,
+                    started=started,
+                )
             except PipelineError as exc:  # the campaign cannot be reduced yet (say, no calibration): say so once
                 _print_new(state, [str(exc)], emit_problem)
             wake.wait(timeout=poll_s)

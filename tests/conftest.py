@@ -8,23 +8,15 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
+from pipeline.virtual_tunnel import QUICK_BALANCE, write_demo_campaign
+
 # Property tests draw from a fixed seed: the same examples on every run and in CI (a
 # failure found once is found again, and CI never turns red by chance).
 settings.register_profile("seeded", derandomize=True)
 settings.load_profile("seeded")
 
-from pipeline.virtual_tunnel import BalanceDemoSettings, write_demo_campaign
-
 #: Small but complete: four alphas of Fig. 2, sigma by 30 deg, 8-s wind-on records.
-SMALL_BALANCE = BalanceDemoSettings(
-    alpha_deg=(0.0, 30.0, 60.0, 90.0),
-    sigma_deg=tuple(float(s) for s in range(0, 360, 30)),
-    wind_on_s=8.0,
-    wind_off_s=3.0,
-    no_load_s=3.0,
-    settle_s=10.0,
-    seed=20261214,
-)
+SMALL_BALANCE = QUICK_BALANCE
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,6 @@ line at it, and stops them.
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import socket
 import subprocess

@@ -108,7 +108,7 @@ def test_markers_taps_and_calibration_failures(small_psp_campaign, tmp_path, cap
         frame = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         cv2.imwrite(str(path), np.full_like(frame, 30000))
     meta = conditions / "a30_s60" / "meta.toml"
-    meta.write_text(meta.read_text().replace("[[taps]]\nname = \"T1\"\nx_px = ", "[[taps]]\nname = \"T1\"\nx_px = 9999.0\nold_x = "))
+    meta.write_text(meta.read_text().replace('[[taps]]\nname = "T1"\nx_px = ', '[[taps]]\nname = "T1"\nx_px = 9999.0\nold_x = '))
     status = main(["psp", "--raw", str(raw), "--out", str(tmp_path / "out"), "--no-plots"])
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert status == 1 and len(err) == 2, err

@@ -28,7 +28,9 @@ from pipeline.virtual_tunnel import DEMO_CONDITIONS, BalanceDemoSettings, PspDem
 
 pytestmark = pytest.mark.slow
 
-TINY = BalanceDemoSettings(alpha_deg=(0.0, 45.0, 90.0), sigma_deg=(0.0, 90.0, 180.0, 270.0), wind_on_s=3.0, wind_off_s=2.0, no_load_s=2.0, settle_s=5.0, seed=20261217)
+TINY = BalanceDemoSettings(
+    alpha_deg=(0.0, 45.0, 90.0), sigma_deg=(0.0, 90.0, 180.0, 270.0), wind_on_s=3.0, wind_off_s=2.0, no_load_s=2.0, settle_s=5.0, seed=20261217
+)
 PSP = PspDemoSettings(conditions=tuple(c for c in DEMO_CONDITIONS if c.id == "a90_s60"), frames=3, dark_frames=1, taps=6)
 #: A wind-on run whose wind-off is written after it (it must wait, then be reduced).
 EARLY_WIND_ON, LATE_WIND_OFF = "0013", "0012"
@@ -62,7 +64,9 @@ def _wait(predicate, limit_s) -> float:
 def _watch(raw: Path, out: Path) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "pipeline", "watch", "--raw", str(raw), "--out", str(out), "--settle", "0.5", "--poll-interval", "0.25", "--no-plots"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
 
 
@@ -89,10 +93,16 @@ def session(tmp_path_factory):
             target.with_suffix(".partial").rename(target)
             kind, alpha, sigma = _attitude(path)
             if path.stem == EARLY_WIND_ON:
-                waited = _wait(lambda: "has not been acquired yet" in (out / "qa" / "index.html").read_text() if (out / "qa" / "index.html").exists() else False, LATENCY_LIMIT_S) < LATENCY_LIMIT_S
+                waited = (
+                    _wait(
+                        lambda: "has not been acquired yet" in (out / "qa" / "index.html").read_text() if (out / "qa" / "index.html").exists() else False,
+                        LATENCY_LIMIT_S,
+                    )
+                    < LATENCY_LIMIT_S
+                )
                 continue
             if kind == "wind_on" or path.stem == LATE_WIND_OFF:
-                latencies[path.stem] = _wait(lambda: np.isfinite(_value(out, alpha, sigma)), LATENCY_LIMIT_S)
+                latencies[path.stem] = _wait(lambda alpha=alpha, sigma=sigma: np.isfinite(_value(out, alpha, sigma)), LATENCY_LIMIT_S)
             if path.stem == "0015":  # a corrupted file in the middle of the entry
                 (live / "balance" / "runs" / "0099.h5").write_bytes(b"\x89HDF\r\n\x1a\n truncated by a crash")
         shutil.copytree(source / "psp", live / "psp")
@@ -103,8 +113,17 @@ def session(tmp_path_factory):
     finally:
         if watcher.poll() is None:
             watcher.kill()
-    return {"live": live, "out": out, "latencies": latencies, "waited": waited, "psp_latency": psp_latency,
-            "status": watcher.returncode, "stdout": stdout, "stderr": stderr, "root": root}
+    return {
+        "live": live,
+        "out": out,
+        "latencies": latencies,
+        "waited": waited,
+        "psp_latency": psp_latency,
+        "status": watcher.returncode,
+        "stdout": stdout,
+        "stderr": stderr,
+        "root": root,
+    }
 
 
 def test_each_attitude_reaches_the_table_within_seconds(session):
@@ -159,13 +178,32 @@ def test_the_polling_observer_works_too(tmp_path):
     """``--poll`` (network file systems): watchdog's polling observer. In its own process,
     as in use: netCDF and HDF5 must not be called from two threads of one process."""
     source = tmp_path / "source"
-    write_demo_campaign(source, BalanceDemoSettings(alpha_deg=(0.0, 90.0), sigma_deg=(0.0,), wind_on_s=2.0, wind_off_s=1.0, no_load_s=1.0, settle_s=2.0, seed=5), psp=None)
+    write_demo_campaign(
+        source, BalanceDemoSettings(alpha_deg=(0.0, 90.0), sigma_deg=(0.0,), wind_on_s=2.0, wind_off_s=1.0, no_load_s=1.0, settle_s=2.0, seed=5), psp=None
+    )
     live, out = tmp_path / "live", tmp_path / "out"
     shutil.copytree(source, live, ignore=shutil.ignore_patterns("*.h5"))
     (live / "balance" / "runs").mkdir(exist_ok=True)
     watcher = subprocess.Popen(
-        [sys.executable, "-m", "pipeline", "watch", "--raw", str(live), "--out", str(out), "--poll", "--settle", "0.5", "--poll-interval", "0.25", "--no-plots"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        [
+            sys.executable,
+            "-m",
+            "pipeline",
+            "watch",
+            "--raw",
+            str(live),
+            "--out",
+            str(out),
+            "--poll",
+            "--settle",
+            "0.5",
+            "--poll-interval",
+            "0.25",
+            "--no-plots",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     try:
         for path in sorted((source / "balance" / "runs").glob("*.h5")):

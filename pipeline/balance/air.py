@@ -15,12 +15,7 @@ def air_density(p_pa, t_k):
 def sutherland_viscosity(t_k):
     """Dynamic viscosity of air by Sutherland's law [Pa s] at temperature [K]."""
     t = np.asarray(t_k, dtype=float)
-    return (
-        SUTHERLAND_MU0_PA_S
-        * (t / SUTHERLAND_T0_K) ** 1.5
-        * (SUTHERLAND_T0_K + SUTHERLAND_S_K)
-        / (t + SUTHERLAND_S_K)
-    )
+    return SUTHERLAND_MU0_PA_S * (t / SUTHERLAND_T0_K) ** 1.5 * (SUTHERLAND_T0_K + SUTHERLAND_S_K) / (t + SUTHERLAND_S_K)
 
 
 def reynolds_number(q_pa, p_pa, t_k, length_m):

@@ -259,7 +259,7 @@ def judge_calibration(calibration: BalanceCalibration, loads, outputs, check, *,
     recovered = loads_from_outputs(outputs, calibration).loads
     residual_pct = 100.0 * (recovered - loads) / calibration.capacity
     if calibration.form == "forward":
-        output_residual = outputs - (loads @ calibration.c1.T + load_products(loads) @ calibration.c2.T)
+        output_residual = outputs - (loads @ np.asarray(calibration.c1).T + load_products(loads) @ np.asarray(calibration.c2).T)
     else:  # an inverse calibration has no forward model: judge it on the loads alone
         output_residual = np.full_like(outputs, np.nan)
     outlier = np.any(np.abs(output_residual) > outlier_mvv, axis=1) if calibration.form == "forward" else np.zeros(len(loads), dtype=bool)

@@ -16,8 +16,9 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
-from ..config import BalanceCalibration, CalibrationFitParameters, CampaignConfig, ReductionParameters
+from ..config import BalanceCalibration, CalibrationFitParameters, CampaignConfig, ModelConfig, ReductionParameters
 from ..errors import RawDataError
 from ..io import find_balance_logs, read_balance_log, read_balance_log_header, read_balance_log_identity
 from ..io.balance_log import BalanceLog
@@ -26,8 +27,6 @@ from ..io.run_cache import cache_key, file_identity
 from ..parallel import parallel_map
 from .air import air_density, reynolds_number
 from .axes import tunnel_to_wind_loads
-from .statistics import welch_psd
-from .uncertainty import N_PARAMETERS, run_sensitivity
 from .bridge import clipped_sample_count, counts_to_mvv
 from .calibration_fit import (
     CalibrationCheck,
@@ -50,6 +49,8 @@ from .reduce import (
     wind_off_tare,
     wind_on_coefficients,
 )
+from .statistics import welch_psd
+from .uncertainty import N_PARAMETERS, run_sensitivity
 from .zero import interpolate_zero
 
 #: Attitude whose wind-on spectra go into runs.nc: the seam-dominated case of Fig. 5d.
@@ -101,7 +102,7 @@ def resolve_calibration(raw_dir, given: BalanceCalibration, *, parameters: Calib
     except CalibrationFitError as exc:
         raise RawDataError(path, str(exc)) from None
     used = given if fit is None else replace(given, form="forward", c1=fit.c1, c2=fit.c2, loadings=None)
-    if abs(np.linalg.det(used.c1 if used.form == "forward" else used.k1)) < 1e-300:
+    if abs(np.linalg.det(np.asarray(used.c1 if used.form == "forward" else used.k1))) < 1e-300:
         raise RawDataError(path, "the fitted C1 is singular")
     judged = judge_calibration(used, loadings.loads, outputs, loadings.check, outlier_mvv=parameters.outlier_mvv)
     if fit is not None:
@@ -135,7 +136,8 @@ def clipped_samples(log: BalanceLog) -> int:
     """Samples at the converter's limit: counts at either rail, outputs at ``clip_mv_v``."""
     if log.signal == "counts":
         return clipped_sample_count(log.counts, log.adc_bits)
-    return int(np.count_nonzero(np.abs(log.outputs_mvv) >= log.clip_mv_v * (1.0 - 1e-12)))
+    clip = float("inf") if log.clip_mv_v is None else log.clip_mv_v
+    return int(np.count_nonzero(np.abs(np.asarray(log.outputs_mvv)) >= clip * (1.0 - 1e-12)))
 
 
 def same_attitude(a: BalanceLog, b: BalanceLog, *, tolerance_deg: float = 1e-3) -> bool:
@@ -238,7 +240,7 @@ class WindOnJob:
     zero: ElectricalZero
     calibration: BalanceCalibration
     parameters: ReductionParameters
-    model: object
+    model: ModelConfig
     want_spectrum: bool
     with_calibration_sensitivity: bool = False
 
@@ -275,7 +277,7 @@ def reduce_wind_on(job: WindOnJob) -> RunOutcome:
         if job.tare is None:
             raise RawDataError(header.path, f"{job.tare_problem}; run rejected")
         off = job.wind_off
-        if not same_attitude(off, header):
+        if off is None or not same_attitude(off, header):
             raise RawDataError(header.path, f"its wind-off run {header.wind_off_run} is at another attitude; run rejected")
         log = read_balance_log(header.path, header)
         result, spikes = _loaded_record(log, job.zero, job.calibration, job.parameters)
@@ -312,8 +314,14 @@ def reduce_wind_on(job: WindOnJob) -> RunOutcome:
     spectrum = _spectrum(result.loads - job.tare.mean, log.sample_rate_hz, header.run_id) if job.want_spectrum else None
     sensitivity = None
     if job.with_calibration_sensitivity and job.tare.regressors is not None:
-        sensitivity = run_sensitivity(result.regressors, job.tare.regressors, job.calibration, q_pa=on.q_pa,
-                                      reference_area_m2=job.model.reference_area_m2, reference_length_m=job.model.reference_length_m)
+        sensitivity = run_sensitivity(
+            result.regressors,
+            job.tare.regressors,
+            job.calibration,
+            q_pa=on.q_pa,
+            reference_area_m2=job.model.reference_area_m2,
+            reference_length_m=job.model.reference_length_m,
+        )
     return RunOutcome(record, None, spectrum, sensitivity)
 
 
@@ -329,7 +337,7 @@ class CampaignReduction:
     calibration parameters, in the order of ``runs`` (NaN for a rejected run), when asked.
     """
 
-    runs: object
+    runs: xr.Dataset
     log_paths: tuple[Path, ...]
     planned_attitudes_deg: tuple[tuple[float, float], ...]
     failures: tuple[str, ...]
@@ -369,7 +377,15 @@ def _header_or_refusal(path):
 
 
 def reduce_balance_campaign(
-    raw_dir, campaign: CampaignConfig, calibration: BalanceCalibration, parameters: ReductionParameters, *, workers=None, scheduler=None, logs=None, cache=None,
+    raw_dir,
+    campaign: CampaignConfig,
+    calibration: BalanceCalibration,
+    parameters: ReductionParameters,
+    *,
+    workers=None,
+    scheduler=None,
+    logs=None,
+    cache=None,
     calibration_sensitivity: bool = False,
 ) -> CampaignReduction:
     """Reduce every balance log of a campaign with a forward or inverse ``calibration``.
@@ -419,7 +435,17 @@ def reduce_balance_campaign(
         if who.kind == "wind_off" or (who.kind == "unknown" and who.run_id in named_wind_offs and who.run_id not in headers):
             problems[who.run_id] = f"its wind-off run {who.run_id} ({who.path.name}) could not be read"
         elif who.kind != "no_load":
-            records.append(RunRecord(run_id=who.run_id, wind_off_run="", alpha_deg=who.alpha_deg, sigma_deg=who.sigma_deg, start_s=who.start_s, flags=FLAG_REJECTED, reason=reason))
+            records.append(
+                RunRecord(
+                    run_id=who.run_id,
+                    wind_off_run="",
+                    alpha_deg=who.alpha_deg,
+                    sigma_deg=who.sigma_deg,
+                    start_s=who.start_s,
+                    flags=FLAG_REJECTED,
+                    reason=reason,
+                )
+            )
     unreadable = len(records)
 
     zero_ids, zero_times, zero_outputs = [], [], []
@@ -437,12 +463,10 @@ def reduce_balance_campaign(
     zero = ElectricalZero(np.array(zero_times), np.array(zero_outputs), tuple(zero_ids))
 
     wind_on = sorted((h for h in headers.values() if h.kind == "wind_on"), key=lambda h: h.start_s)
-    needed = sorted({h.wind_off_run for h in wind_on} & {k for k, h in headers.items() if h.kind == "wind_off"})
+    needed = sorted({str(h.wind_off_run) for h in wind_on} & {k for k, h in headers.items() if h.kind == "wind_off"})
     tare_jobs = [TareJob(headers[run_id], zero, calibration, parameters) for run_id in needed]
     calibration_key = _calibration_key(calibration)
-    tare_keys = [
-        cache_key("tare", file_identity(j.header.path), zero.at(j.header.mid_time_s).tobytes(), calibration_key, parameters) for j in tare_jobs
-    ]
+    tare_keys = [cache_key("tare", file_identity(j.header.path), zero.at(j.header.mid_time_s).tobytes(), calibration_key, parameters) for j in tare_jobs]
     tares: dict[str, WindOffTare] = {}
     for run_id, outcome in zip(needed, _cached_map(reduce_tare, tare_jobs, tare_keys, cache, workers=workers, scheduler=scheduler, desc="wind-off tares")):
         if outcome.failure:
@@ -455,9 +479,9 @@ def reduce_balance_campaign(
     jobs = [
         WindOnJob(
             header=h,
-            wind_off=headers.get(h.wind_off_run),
-            tare=tares.get(h.wind_off_run),
-            tare_problem=problems.get(h.wind_off_run, f"its wind-off run {h.wind_off_run!r} is missing"),
+            wind_off=headers.get(str(h.wind_off_run)),
+            tare=tares.get(str(h.wind_off_run)),
+            tare_problem=problems.get(str(h.wind_off_run), f"its wind-off run {h.wind_off_run!r} is missing"),
             zero=zero,
             calibration=calibration,
             parameters=parameters,
@@ -469,9 +493,18 @@ def reduce_balance_campaign(
     ]
     wind_on_keys = [
         cache_key(
-            "wind_on", file_identity(j.header.path), None if j.wind_off is None else (file_identity(j.wind_off.path), j.wind_off.alpha_deg, j.wind_off.sigma_deg),
-            b"" if j.tare is None else j.tare.mean.tobytes() + j.tare.standard_error.tobytes(), j.tare_problem,
-            zero.at(j.header.mid_time_s).tobytes(), zero.extrapolated(j.header.mid_time_s), calibration_key, parameters, j.model, j.want_spectrum, j.with_calibration_sensitivity,
+            "wind_on",
+            file_identity(j.header.path),
+            None if j.wind_off is None else (file_identity(j.wind_off.path), j.wind_off.alpha_deg, j.wind_off.sigma_deg),
+            b"" if j.tare is None else j.tare.mean.tobytes() + j.tare.standard_error.tobytes(),
+            j.tare_problem,
+            zero.at(j.header.mid_time_s).tobytes(),
+            zero.extrapolated(j.header.mid_time_s),
+            calibration_key,
+            parameters,
+            j.model,
+            j.want_spectrum,
+            j.with_calibration_sensitivity,
         )
         for j in jobs
     ]

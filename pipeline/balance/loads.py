@@ -92,10 +92,10 @@ def solve_balance_loads(outputs_mvv, c1, c2, *, max_iterations=50, tolerance=1e-
     change = np.inf
     iterations = 0
     rows = [(i, sum(6 - m for m in range(i))) for i in range(6)]  # row i's first product
-    for iterations in range(1, max_iterations + 1):
+    for iterations in range(1, max_iterations + 1):  # noqa: B007 - the count is reported after the loop
         with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported, not warned
             for i, first in rows:
-                np.multiply(loads[i], loads[i:], out=products[first:first + 6 - i])
+                np.multiply(loads[i], loads[i:], out=products[first : first + 6 - i])
             updated = b_t - a @ products
             step = np.abs(updated - loads).max(axis=0)
         loads = updated
@@ -141,6 +141,4 @@ def loads_from_outputs(outputs_mvv, calibration) -> LoadSolution:
         return LoadSolution(loads=loads, iterations=1, converged=np.isfinite(loads).all(axis=-1), last_change=0.0)
     if calibration.form != "forward":
         raise ValueError(f"a {calibration.form!r} calibration must be fitted before it gives loads")
-    return solve_balance_loads(
-        outputs_mvv, calibration.c1, calibration.c2, max_iterations=calibration.max_iterations, tolerance=calibration.tolerance
-    )
+    return solve_balance_loads(outputs_mvv, calibration.c1, calibration.c2, max_iterations=calibration.max_iterations, tolerance=calibration.tolerance)

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from .reduce import COEFFICIENT_NAMES, FLAG_MEANINGS, FLAG_CAPACITY, FLAG_REJECTED, FLAG_SPIKES, FLAG_ZERO_EXTRAPOLATED
+from .reduce import COEFFICIENT_NAMES, FLAG_CAPACITY, FLAG_MEANINGS, FLAG_REJECTED, FLAG_SPIKES, FLAG_ZERO_EXTRAPOLATED
 
 COEFFICIENT_LONG_NAMES = {
     "CD": "drag coefficient",
@@ -152,12 +152,12 @@ def runs_dataset(records: list[RunRecord], zero_times_s, zero_outputs_mvv, zero_
     )
     if spectrum is not None:
         ds = ds.assign_coords(frequency=("frequency", spectrum["frequency_hz"], {"long_name": "frequency", "units": "Hz"}))
-        units = {"D": "N2 Hz-1", "L": "N2 Hz-1", "Y": "N2 Hz-1", "M": "N2 m2 Hz-1"}
+        psd_units = {"D": "N2 Hz-1", "L": "N2 Hz-1", "Y": "N2 Hz-1", "M": "N2 m2 Hz-1"}
         for k, name in enumerate(("D", "L", "Y", "M")):
             ds[f"psd_{name}"] = (
                 "frequency",
                 spectrum["psd"][k],
-                {"long_name": f"power spectral density of {name} in wind-on run {spectrum['run_id']}", "units": units[name]},
+                {"long_name": f"power spectral density of {name} in wind-on run {spectrum['run_id']}", "units": psd_units[name]},
             )
         ds.attrs["spectrum_run_id"] = spectrum["run_id"]
     return ds

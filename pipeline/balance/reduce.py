@@ -130,9 +130,7 @@ class WindOnResult:
     q_pa: float
 
 
-def wind_on_coefficients(
-    on_loads, q_pa, tare: WindOffTare, *, reference_area_m2, reference_length_m, batch_count=20
-) -> WindOnResult:
+def wind_on_coefficients(on_loads, q_pa, tare: WindOffTare, *, reference_area_m2, reference_length_m, batch_count=20) -> WindOnResult:
     """Wind-on minus wind-off, and coefficients with standard errors.
 
     Each coefficient is a ratio of means (load over ``q S`` or ``q S l`` of the same record)

@@ -87,7 +87,7 @@ def welch_psd(x, fs, *, nperseg):
     step = nperseg - nperseg // 2
     window = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(nperseg) / nperseg)  # periodic Hann
     starts = np.arange(0, n - nperseg + 1, step)
-    segments = np.stack([x[s:s + nperseg] for s in starts])  # (m, nperseg, k)
+    segments = np.stack([x[s : s + nperseg] for s in starts])  # (m, nperseg, k)
     segments = segments - segments.mean(axis=1, keepdims=True)
     spectra = np.abs(np.fft.rfft(segments * window[None, :, None], axis=1)) ** 2
     psd = spectra.mean(axis=0) / (fs * np.sum(window**2))

@@ -48,7 +48,7 @@ def load_sensitivity(regressors: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> 
     jacobian = np.asarray(c1, dtype=float) + np.asarray(c2, dtype=float) @ dh
     e = np.zeros((6, N_PARAMETERS))
     for k in range(6):
-        e[k, k * N_TERMS:(k + 1) * N_TERMS] = regressors
+        e[k, k * N_TERMS : (k + 1) * N_TERMS] = regressors
     return -np.linalg.solve(jacobian, e)
 
 
@@ -80,6 +80,6 @@ def parameter_modes(bridge_covariances) -> np.ndarray:
         values, vectors = np.linalg.eigh(0.5 * (cov + cov.T))
         keep = values > values.max() * 1e-12 if values.max() > 0 else np.zeros_like(values, dtype=bool)
         block = np.zeros((N_PARAMETERS, int(keep.sum())))
-        block[k * N_TERMS:(k + 1) * N_TERMS] = vectors[:, keep] * np.sqrt(values[keep])
+        block[k * N_TERMS : (k + 1) * N_TERMS] = vectors[:, keep] * np.sqrt(values[keep])
         columns.append(block)
     return np.concatenate(columns, axis=1)

@@ -19,9 +19,9 @@ import os
 import re
 import secrets
 import threading
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
 
 from ..errors import ProductWriteError
 
@@ -173,7 +173,7 @@ def remove_stale_temporaries(folder) -> list[Path]:
     Returns the paths removed.
     """
     folder = Path(folder)
-    removed = []
+    removed: list[Path] = []
     if not folder.is_dir():
         return removed
     for path in folder.rglob(".*.tmp"):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import h5py
@@ -92,7 +92,7 @@ def _parse_time(text: str, path) -> float:
     except ValueError:
         raise RawDataError(path, f"start_utc {text!r} is not an ISO 8601 time") from None
     if stamp.tzinfo is None:
-        stamp = stamp.replace(tzinfo=timezone.utc)
+        stamp = stamp.replace(tzinfo=UTC)
     return stamp.timestamp()
 
 
@@ -127,7 +127,9 @@ def _header(handle: h5py.File, path: Path) -> BalanceLog:
         raise RawDataError(path, f"sample_rate_hz {rate!r} is not a positive rate")
     has_counts, has_outputs = "counts" in handle, "outputs_mv_v" in handle
     if has_counts == has_outputs:
-        raise RawDataError(path, "needs one of the datasets 'counts' or 'outputs_mv_v'" if not has_counts else "holds both 'counts' and 'outputs_mv_v'; a log holds one")
+        raise RawDataError(
+            path, "needs one of the datasets 'counts' or 'outputs_mv_v'" if not has_counts else "holds both 'counts' and 'outputs_mv_v'; a log holds one"
+        )
     # Counts need the converter and amplifier to become mV/V; outputs already are mV/V,
     # and the same attributes, when given, tell the resolution and the clipping level.
     need = has_counts

@@ -6,8 +6,8 @@ import tomllib
 from pathlib import Path
 
 from ..config import BalanceCalibration, CampaignConfig, calibration_from_mapping, campaign_from_mapping
-from .reading import read_refusal
 from ..errors import RawDataError
+from .reading import read_refusal
 
 
 def read_toml(path) -> dict:

@@ -16,7 +16,7 @@ def save_figure(figure, path, *, dpi=110, provenance=None) -> Path:
     built without pyplot (:mod:`pipeline.qa.figure`), so nothing needs closing.
     """
     path = Path(path)
-    metadata = {"Software": None}
+    metadata: dict[str, str | None] = {"Software": None}
     if provenance is not None:
         metadata["Comment"] = json.dumps(dict(provenance), sort_keys=True, default=str)
     with atomic_path(path) as tmp:

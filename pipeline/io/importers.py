@@ -13,18 +13,19 @@ import csv
 import logging
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 
 from ..config import BALANCE_LOG_FORMAT, RUN_ATTRIBUTES, ImportMap
-from .reading import read_refusal
 from ..errors import ProductWriteError, RawDataError
 from .atomic import write_bytes_atomic
 from .balance_log import validate_balance_log_bytes
 from .raw_writers import balance_log_bytes
+from .reading import read_refusal
 
 SUFFIXES = {"tdms": (".tdms",), "lvm": (".lvm",), "csv": (".csv", ".tsv", ".txt")}
 
@@ -34,7 +35,7 @@ class SourceFile:
     """What a source file holds: channels by name, properties, the time step if known."""
 
     path: Path
-    channels: dict[str, np.ndarray]
+    channels: Mapping[str, np.ndarray | _NonNumeric]  # a column with a bad cell says where
     properties: dict = field(default_factory=dict)
     time_step_s: float | None = None
 
@@ -97,7 +98,7 @@ def read_lvm(path, bridge_channels) -> SourceFile:
             raise RawDataError(path, f"segment {k + 1} has other channels than the first")
         blocks.append(np.asarray(segment["data"], dtype=float).reshape(-1, len(names)))
     table = np.concatenate(blocks)
-    data = {}
+    data: dict[str, np.ndarray | _NonNumeric] = {}
     for j, name in enumerate(names):
         column = table[:, j]
         bad = np.flatnonzero(~np.isfinite(column))
@@ -177,9 +178,9 @@ def _property(source: SourceFile, name: str):
         return _MISSING
     value = source.properties[name]
     if isinstance(value, np.datetime64):
-        value = value.astype("datetime64[ms]").astype(datetime).replace(tzinfo=timezone.utc).isoformat().replace("+00:00", "Z")
+        value = value.astype("datetime64[ms]").astype(datetime).replace(tzinfo=UTC).isoformat().replace("+00:00", "Z")
     elif isinstance(value, datetime):
-        value = (value if value.tzinfo else value.replace(tzinfo=timezone.utc)).isoformat().replace("+00:00", "Z")
+        value = (value if value.tzinfo else value.replace(tzinfo=UTC)).isoformat().replace("+00:00", "Z")
     elif isinstance(value, np.generic):
         value = value.item()
     return value
@@ -187,9 +188,9 @@ def _property(source: SourceFile, name: str):
 
 def _resolve(spec, source: SourceFile, key: str):
     if isinstance(spec, str) and spec.startswith("property:"):
-        return _property(source, spec[len("property:"):])
+        return _property(source, spec[len("property:") :])
     if isinstance(spec, str) and spec.startswith("filename:"):
-        match = re.search(spec[len("filename:"):], source.path.name)
+        match = re.search(spec[len("filename:") :], source.path.name)
         return match.group(1) if match and match.groups() else (_MISSING if not match else match.group(0))
     if spec == "channel":
         return 1.0 / source.time_step_s if source.time_step_s and source.time_step_s > 0 else _MISSING
@@ -250,15 +251,16 @@ def canonical_log(source: SourceFile, mapping: ImportMap):
             raise RawDataError(source.path, f"{key}: the map reads it from {spec!r}, which the file lacks")
     if mapping.unit == "counts":
         if not np.all(np.isfinite(signal)) or np.any(signal != np.round(signal)) or np.abs(signal).max(initial=0) > 32768:
-            raise RawDataError(source.path, "unit \"counts\" but the bridge channels are not 16-bit integers")
+            raise RawDataError(source.path, 'unit "counts" but the bridge channels are not 16-bit integers')
         signal_name, samples = "counts", signal.astype(np.int16)
     else:
         signal_name = "outputs_mv_v"
-        samples = 1000.0 * signal / (mapping.gain * mapping.excitation_v) if mapping.unit == "V" else signal.astype(float)
+        scale = 1.0 if mapping.unit != "V" else 1000.0 / (np.asarray(mapping.gain, dtype=float) * float(mapping.excitation_v or np.nan))
+        samples = (signal * scale).astype(float)
         if not np.all(np.isfinite(samples)):
             raise RawDataError(source.path, "a bridge channel holds non-finite samples")
         if mapping.clip_v is not None:
-            attrs["clip_mv_v"] = 1000.0 * mapping.clip_v / (mapping.gain * mapping.excitation_v)
+            attrs["clip_mv_v"] = 1000.0 * mapping.clip_v / (np.asarray(mapping.gain, dtype=float) * float(mapping.excitation_v or np.nan))
     for key, value in (("gain", mapping.gain), ("excitation_v", mapping.excitation_v), ("adc_bits", mapping.adc_bits), ("adc_range_v", mapping.adc_range_v)):
         if value is not None:
             attrs[key] = value
@@ -300,7 +302,7 @@ def import_files(paths, mapping: ImportMap, campaign_dir, *, progress=None) -> I
     summary = ImportSummary()
     reader = READERS[mapping.source]
     files = source_files(paths, mapping.source)
-    for path in (progress(files) if progress else files):
+    for path in progress(files) if progress else files:
         summary.read += 1
         try:
             if not path.is_file():

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .reading import read_refusal
 from ..errors import RawDataError
+from .reading import read_refusal
 
 LOAD_COLUMNS = ("Fx_n", "Fy_n", "Fz_n", "Mx_nm", "My_nm", "Mz_nm")
 
@@ -74,7 +74,7 @@ def read_loadings(path, channels) -> Loadings:
                 raise RawDataError(path, f"header lacks the column(s) {', '.join(missing)}")
             rows = [(reader.line_num, r) for r in reader]
     except OSError as exc:
-        raise read_refusal(path, exc, missing="file is missing (form \"fit\" needs the rig's loading schedule)") from None
+        raise read_refusal(path, exc, missing='file is missing (form "fit" needs the rig\'s loading schedule)') from None
     except (UnicodeDecodeError, csv.Error):
         raise RawDataError(path, "not a CSV text file") from None
     if not rows:

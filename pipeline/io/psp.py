@@ -11,9 +11,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .reading import read_refusal
 from ..errors import RawDataError
 from .campaign import read_toml
+from .reading import read_refusal
 
 CONDITION_FORMAT = "rugby-psp-condition/1"
 _FRAME = re.compile(r"^(dark|off|on|flat)_(\d{3})\.tif$")
@@ -30,7 +30,6 @@ class StackPage:
     @property
     def name(self) -> str:
         return f"{self.path.name}[{self.index}]"
-
 
 
 @dataclass(frozen=True)
@@ -107,15 +106,17 @@ def read_condition_meta(folder) -> ConditionMeta:
     if surface not in ("seamed", "ellipsoid"):
         raise RawDataError(where, f"surface {surface!r} is not 'seamed' or 'ellipsoid'")
     pose = doc.get("camera_pose")
-    rvec = tvec = None
+    rvec: tuple[float, float, float] | None = None
+    tvec: tuple[float, float, float] | None = None
     if pose is not None:
         try:
-            rvec = tuple(float(v) for v in pose["rvec"])
-            tvec = tuple(float(v) for v in pose["tvec_m"])
+            r = tuple(float(v) for v in pose["rvec"])
+            t = tuple(float(v) for v in pose["tvec_m"])
         except (KeyError, TypeError, ValueError):
             raise RawDataError(where, "camera_pose needs rvec and tvec_m, three numbers each") from None
-        if len(rvec) != 3 or len(tvec) != 3 or not all(map(math.isfinite, rvec + tvec)):
+        if len(r) != 3 or len(t) != 3 or not all(map(math.isfinite, r + t)):
             raise RawDataError(where, "camera_pose needs rvec and tvec_m, three finite numbers each")
+        rvec, tvec = (r[0], r[1], r[2]), (t[0], t[1], t[2])
     taps = []
     if not isinstance(doc.get("taps", []), list):
         raise RawDataError(where, "'taps' must be an array of tables ([[taps]])")
@@ -130,14 +131,14 @@ def read_condition_meta(folder) -> ConditionMeta:
                 p_pa=_finite(tap, "p_pa", where, low=1e3, high=2e6),
             )
         )
-    frames = {"dark": [], "off": [], "on": [], "flat": []}  # flat: optional extension
-    stacks = {}
+    frames: dict[str, list] = {"dark": [], "off": [], "on": [], "flat": []}  # flat: optional extension
+    stacks: dict[str, Path] = {}
     for path in sorted(folder.glob("*.tif")):
         match = _FRAME.match(path.name)
         if match:
             frames[match.group(1)].append(path)
-        elif _STACK.match(path.name):
-            stacks[_STACK.match(path.name).group(1)] = path
+        elif stack := _STACK.match(path.name):
+            stacks[stack.group(1)] = path
     if stacks and any(frames.values()):
         raise RawDataError(folder, "holds both single frames (kind_NNN.tif) and stacks (kind.tif); a condition uses one layout")
     for kind, path in stacks.items():
@@ -215,7 +216,8 @@ def mean_stack(paths, *, shape=None) -> StackMean:
     Every frame must be uint16 and of ``shape`` (or of the first frame's shape); one frame
     is in memory at a time.
     """
-    total = maximum = None
+    total: np.ndarray | None = None
+    maximum: np.ndarray | None = None
     for path in paths:
         frame = read_frame(path)
         if shape is None:
@@ -224,13 +226,13 @@ def mean_stack(paths, *, shape=None) -> StackMean:
             where = getattr(path, "path", path)
             page = f" page {path.index}:" if isinstance(path, StackPage) else ""
             raise RawDataError(where, f"{page} size {frame.shape[1]}x{frame.shape[0]} differs from {shape[1]}x{shape[0]}".strip())
-        if total is None:
+        if total is None or maximum is None:
             total = frame.astype(np.float64)
             maximum = frame.copy()
         else:
             total += frame
             np.maximum(maximum, frame, out=maximum)
-    if total is None:
+    if total is None or maximum is None:
         raise RawDataError(Path("."), "empty image stack")
     return StackMean(total / len(paths), maximum, len(paths))
 

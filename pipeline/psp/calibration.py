@@ -60,12 +60,12 @@ def fit_paint_calibration(temperature_k, pressure_pa, intensity, *, p_ref_pa, t_
         intercepts.append(intercept)
         slopes.append(slope)
         used.append(tk)
-    used = np.array(used)
-    if used.size < 2:
+    temperatures = np.array(used)
+    if temperatures.size < 2:
         raise CalibrationFitError("fewer than two temperatures with two or more pressures each")
-    degree = min(degree, used.size - 1)
-    fa = np.polyfit(used - t_ref_k, intercepts, degree)
-    fb = np.polyfit(used - t_ref_k, slopes, degree)
+    degree = min(degree, temperatures.size - 1)
+    fa = np.polyfit(temperatures - t_ref_k, intercepts, degree)
+    fb = np.polyfit(temperatures - t_ref_k, slopes, degree)
     inv_i_ref = np.polyval(fa, 0.0) + np.polyval(fb, 0.0)
     if not inv_i_ref > 0:
         raise CalibrationFitError("the fit gives a non-positive reference intensity")
@@ -73,7 +73,7 @@ def fit_paint_calibration(temperature_k, pressure_pa, intensity, *, p_ref_pa, t_
     a_coef, b_coef = fa * i_ref, fb * i_ref
     model = np.polyval(a_coef, t - t_ref_k) + np.polyval(b_coef, t - t_ref_k) * p / p_ref_pa
     residuals = i_ref / i - model
-    if not np.all(np.polyval(b_coef, used - t_ref_k) > 0):
+    if not np.all(np.polyval(b_coef, temperatures - t_ref_k) > 0):
         raise CalibrationFitError("B(T) is not positive: the paint shows no pressure sensitivity")
     return PaintCalibration(a_coef, b_coef, float(p_ref_pa), float(t_ref_k), float(i_ref), residuals, float(np.sqrt(np.mean(residuals**2))))
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from ..config import PspParameters
 from ..errors import RawDataError
@@ -71,7 +72,7 @@ class ConditionOutcome:
     """The condition's product Dataset, or the one line saying why there is none."""
 
     folder: Path
-    dataset: object = None
+    dataset: xr.Dataset | None = None
     failure: str | None = None
 
 
@@ -92,8 +93,18 @@ class PspCampaign:
 
     def job(self, folder) -> ConditionJob:
         """The job of one condition folder."""
-        return ConditionJob(Path(folder), self.raw_dir, self.shape, self.camera_matrix, self.distortion, self.markers, self.semi_axes_m,
-                            self.calibration, self.parameters, self.shared_inputs)
+        return ConditionJob(
+            Path(folder),
+            self.raw_dir,
+            self.shape,
+            self.camera_matrix,
+            self.distortion,
+            self.markers,
+            self.semi_axes_m,
+            self.calibration,
+            self.parameters,
+            self.shared_inputs,
+        )
 
 
 def prepare_psp_campaign(raw_dir, parameters: PspParameters = PspParameters()) -> PspCampaign:
@@ -118,7 +129,9 @@ def prepare_psp_campaign(raw_dir, parameters: PspParameters = PspParameters()) -
     t_k, p_pa, intensity, cal_path = read_paint_calibration(raw_dir)
     try:
         calibration = fit_paint_calibration(
-            t_k, p_pa, intensity,
+            t_k,
+            p_pa,
+            intensity,
             p_ref_pa=campaign.psp.reference_pressure_pa,
             t_ref_k=campaign.psp.reference_temperature_k,
             degree=parameters.calibration_degree,
@@ -126,8 +139,16 @@ def prepare_psp_campaign(raw_dir, parameters: PspParameters = PspParameters()) -
     except CalibrationFitError as exc:
         raise RawDataError(cal_path, f"cannot be fitted: {exc}") from None
     return PspCampaign(
-        raw_dir, (cam.height_px, cam.width_px), cam.matrix(), np.array(cam.distortion, dtype=float), markers, semi_axes, calibration,
-        (t_k, p_pa, intensity), parameters, (raw_dir / "campaign.toml", raw_dir / "psp" / "markers.csv", cal_path),
+        raw_dir,
+        (cam.height_px, cam.width_px),
+        cam.matrix(),
+        np.array(cam.distortion, dtype=float),
+        markers,
+        semi_axes,
+        calibration,
+        (t_k, p_pa, intensity),
+        parameters,
+        (raw_dir / "campaign.toml", raw_dir / "psp" / "markers.csv", cal_path),
     )
 
 

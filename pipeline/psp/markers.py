@@ -165,10 +165,14 @@ def refine_pose(detected_px, markers_b, guess: Pose, camera_matrix, distortion, 
         obj = markers_b[visible[pairs[:, 1]]].astype(np.float64)
         img = np.asarray(detected_px, dtype=np.float64)[pairs[:, 0]]
         ok, rvec, tvec = cv2.solvePnP(
-            obj, img, camera_matrix, np.asarray(distortion, float),
+            obj,
+            img,
+            camera_matrix,
+            np.asarray(distortion, float),
             rvec=np.asarray(pose.rvec, float).reshape(3, 1).copy(),
             tvec=np.asarray(pose.tvec_m, float).reshape(3, 1).copy(),
-            useExtrinsicGuess=True, flags=cv2.SOLVEPNP_ITERATIVE,
+            useExtrinsicGuess=True,
+            flags=cv2.SOLVEPNP_ITERATIVE,
         )
         if not ok:
             raise PoseError("solvePnP failed")

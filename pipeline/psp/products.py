@@ -27,7 +27,12 @@ def condition_dataset(
     ds["mask"] = (
         ("y", "x"),
         result.mask.astype(np.int8),
-        {"long_name": "valid paint (1) or masked (0): background, markers, taps, clay, silhouette edges, saturated or dark", "units": "1", "flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "masked valid_paint"},
+        {
+            "long_name": "valid paint (1) or masked (0): background, markers, taps, clay, silhouette edges, saturated or dark",
+            "units": "1",
+            "flag_values": np.array([0, 1], dtype=np.int8),
+            "flag_meanings": "masked valid_paint",
+        },
     )
     ds["pressure"] = (
         ("y", "x"),
@@ -66,12 +71,20 @@ def condition_dataset(
     off_px = np.asarray(result.marker_off_px, dtype=float).reshape(-1, 2)
     ds["marker_x"] = ("marker", off_px[:, 0], {"long_name": "marker centroid column, wind-off (pixel)", "units": "1"})
     ds["marker_y"] = ("marker", off_px[:, 1], {"long_name": "marker centroid row, wind-off (pixel)", "units": "1"})
-    ds["registration_residual_x"] = ("marker", result.registration_residual_px[:, 0], {"long_name": "registered wind-on minus wind-off marker column (pixel)", "units": "1"})
-    ds["registration_residual_y"] = ("marker", result.registration_residual_px[:, 1], {"long_name": "registered wind-on minus wind-off marker row (pixel)", "units": "1"})
+    ds["registration_residual_x"] = (
+        "marker",
+        result.registration_residual_px[:, 0],
+        {"long_name": "registered wind-on minus wind-off marker column (pixel)", "units": "1"},
+    )
+    ds["registration_residual_y"] = (
+        "marker",
+        result.registration_residual_px[:, 1],
+        {"long_name": "registered wind-on minus wind-off marker row (pixel)", "units": "1"},
+    )
     disp = np.nanmedian(result.registration.displacement_px[result.mask], axis=0) if result.mask.any() else np.array([np.nan, np.nan])
     rms_after = float(np.sqrt(np.nanmean(result.taps.residual_after_pa**2))) if n_taps else np.nan
     rms_before = float(np.sqrt(np.nanmean(result.taps.residual_before_pa**2))) if n_taps else np.nan
-    if result.off_fit is not None:
+    if result.off_fit is not None and result.on_fit is not None:
         ds.attrs.update(
             {
                 "wind_off_pose_rms_px": round(result.off_fit.rms_px, 6),

@@ -72,7 +72,9 @@ class _Registered:
 
 def _register_3d(off_features, on_features, on, inputs, camera_matrix, distortion, markers_b, semi_axes_m, parameters) -> _Registered:
     off_fit = refine_pose(off_features.centroids, markers_b, inputs.nominal_pose, camera_matrix, distortion, semi_axes_m, min_markers=parameters.min_markers)
-    on_fit = refine_pose(on_features.centroids, markers_b, off_fit.pose, camera_matrix, distortion, semi_axes_m, search_px=10.0, min_markers=parameters.min_markers)
+    on_fit = refine_pose(
+        on_features.centroids, markers_b, off_fit.pose, camera_matrix, distortion, semi_axes_m, search_px=10.0, min_markers=parameters.min_markers
+    )
     common, i_off, i_on = np.intersect1d(off_fit.marker_ids, on_fit.marker_ids, return_indices=True)
     if common.size < parameters.min_markers:
         raise ConditionError(f"only {common.size} markers seen in both wind-off and wind-on images")
@@ -117,7 +119,9 @@ def flat_field_gain(flat):
     return np.where(lit, flat / np.median(flat[lit]), 1.0)
 
 
-def reduce_condition(inputs: ConditionInputs, camera_matrix, distortion, markers_b, semi_axes_m, calibration: PaintCalibration, parameters: PspParameters) -> ConditionResult:
+def reduce_condition(
+    inputs: ConditionInputs, camera_matrix, distortion, markers_b, semi_axes_m, calibration: PaintCalibration, parameters: PspParameters
+) -> ConditionResult:
     """Dark subtraction, markers, registration (3-D with a nominal pose, else 2-D), ratio,
     pressure, taps, mask."""
     off = inputs.off - inputs.dark
@@ -157,9 +161,7 @@ def reduce_condition(inputs: ConditionInputs, camera_matrix, distortion, markers
 
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(valid, off / reg.registered, np.nan)
-    pressure = stern_volmer_pressure(
-        ratio, calibration, p_wind_off_pa=inputs.p_wind_off_pa, t_wind_off_k=inputs.t_wind_off_k, t_wind_on_k=inputs.t_wind_on_k
-    )
+    pressure = stern_volmer_pressure(ratio, calibration, p_wind_off_pa=inputs.p_wind_off_pa, t_wind_off_k=inputs.t_wind_off_k, t_wind_on_k=inputs.t_wind_on_k)
     tap_fit = fit_tap_correction(pressure, valid, inputs.taps_xy_px, inputs.taps_p_pa, q_pa=inputs.q_pa)
     pressure = np.where(valid, tap_fit.apply(pressure), np.nan)
     cp = (pressure - inputs.p_static_pa) / inputs.q_pa

@@ -8,7 +8,6 @@ import numpy as np
 import xarray as xr
 
 from ..balance.reduce import FLAG_REJECTED
-
 from .figure import subplots
 
 
@@ -96,10 +95,7 @@ def wind_on_spectra(runs: xr.Dataset, *, diameter_m=0.19):
     axes[0].set_ylabel("force PSD [N^2/Hz]")
     axes[1].set_ylabel("moment PSD [N^2 m^2/Hz]")
     axes[1].set_xlabel("frequency [Hz]")
-    fig.suptitle(
-        f"Wind-on run {run_id} (alpha {alpha:g} deg, sigma {sigma:g} deg): shedding near St 0.2, "
-        "mount mode, mains"
-    )
+    fig.suptitle(f"Wind-on run {run_id} (alpha {alpha:g} deg, sigma {sigma:g} deg): shedding near St 0.2, mount mode, mains")
     fig.tight_layout()
     return fig
 

@@ -83,6 +83,10 @@ def terms_table(ds: xr.Dataset):
         kept = [names[j] for j in range(6, ds.sizes["term"]) if ds["term_kept"].values[k, j]]
         reasons = ds["drop_reason"].values[k]
         undetermined = [names[j] for j in range(6, ds.sizes["term"]) if reasons[j].startswith("not determinable")]
-        insignificant = [f"{names[j]} ({reasons[j].split('= ')[1].split(' ')[0]})" for j in range(6, ds.sizes["term"]) if reasons[j].startswith("not significant")]
-        rows.append([channel, f"{ds['residual_std'].values[k] * 1e3:.2f}", f"{len(kept)} of 21", ", ".join(undetermined) or "none", ", ".join(insignificant) or "none"])
+        insignificant = [
+            f"{names[j]} ({reasons[j].split('= ')[1].split(' ')[0]})" for j in range(6, ds.sizes["term"]) if reasons[j].startswith("not significant")
+        ]
+        rows.append(
+            [channel, f"{ds['residual_std'].values[k] * 1e3:.2f}", f"{len(kept)} of 21", ", ".join(undetermined) or "none", ", ".join(insignificant) or "none"]
+        )
     return header, rows

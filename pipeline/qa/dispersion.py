@@ -71,7 +71,7 @@ def landing_plan(ds: xr.Dataset, summary: dict):
     share = summary["landing_variance_share"]
     axes[1].set_title(
         f"Close-up: 95 % ellipse {e['semi_major']:.2f} x {e['semi_minor']:.2f} m at {e['angle_deg']:+.0f} deg\n"
-        f"variance share: kick spread {100 * share['kick_spread']:.1f} %, tables {100 * share['tables']:.1f} %",
+        f"variance share: kick spread {100 * share['kick_spread']:.4g} %, tables {100 * share['tables']:.2g} %",
         fontsize=9,
     )
     fig.tight_layout()

@@ -214,10 +214,14 @@ def psp_figures(datasets: dict, calibration, chamber) -> dict:
     layouts = layout_conditions(items)
     if "sigma_sweep" in layouts:
         alpha, members = layouts["sigma_sweep"]
-        figures["psp_cp_sigma_sweep"] = cp_maps(members, f"C_P at alpha {alpha:g} deg against lace angle (cf. paper Fig. 5: alpha 90, low pressure beside the seam at sigma 60)")
+        figures["psp_cp_sigma_sweep"] = cp_maps(
+            members, f"C_P at alpha {alpha:g} deg against lace angle (cf. paper Fig. 5: alpha 90, low pressure beside the seam at sigma 60)"
+        )
     if "alpha_sweep" in layouts:
         sigma, members = layouts["alpha_sweep"]
-        figures["psp_cp_alpha_sweep"] = cp_maps(members, f"C_P at sigma {sigma:g} deg against angle of attack (cf. paper Fig. 6: sigma 60, low pressure at alpha 60)")
+        figures["psp_cp_alpha_sweep"] = cp_maps(
+            members, f"C_P at sigma {sigma:g} deg against angle of attack (cf. paper Fig. 6: sigma 60, low pressure at alpha 60)"
+        )
     surface = surface_maps(items)
     if surface is not None:
         figures["psp_cp_surface"] = surface

@@ -83,9 +83,7 @@ def render_report(title: str, subtitle: str, sections: list[Section], *, refresh
         items.append("</section>")
         parts.append("".join(items))
     return (
-        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
-        + (f"<meta http-equiv='refresh' content='{refresh_s:g}'>" if refresh_s else "")
-        + ""
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>" + (f"<meta http-equiv='refresh' content='{refresh_s:g}'>" if refresh_s else "") + ""
         f"<title>{html.escape(title)}</title><style>{_STYLE}</style><script>{_SCRIPT}</script></head>"
         f"<body><header><h1>{html.escape(title)}</h1><p>{html.escape(subtitle)}</p></header>"
         f"<nav>{nav}</nav><main>{''.join(parts)}</main></body></html>\n"

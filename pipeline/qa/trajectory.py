@@ -26,10 +26,7 @@ def side_and_top_views(flight: xr.Dataset, no_side_force: xr.Dataset | None = No
         axes[0].plot(x2, h2, color="C3", ls="--", label="C_Y set to zero")
         axes[1].plot(x2, y2, color="C3", ls="--", label="C_Y set to zero")
     axes[0].set_ylabel("height -Z_E [m]")
-    axes[0].set_title(
-        f"Side view: hang time {flight.attrs['hang_time_s']:.2f} s, max height {flight.attrs['max_height_m']:.2f} m "
-        "(paper: 4.2 s, 21.2 m)"
-    )
+    axes[0].set_title(f"Side view: hang time {flight.attrs['hang_time_s']:.2f} s, max height {flight.attrs['max_height_m']:.2f} m (paper: 4.2 s, 21.2 m)")
     axes[1].set_ylabel("lateral position Y_E [m]")
     axes[1].set_xlabel("down-field position X_E [m]")
     axes[1].set_title(f"Top view: lateral deviation {flight.attrs['lateral_deviation_m']:+.2f} m at landing")

@@ -10,9 +10,9 @@ it propagates, and the command ends with exit status 2.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 from ..config import CalibrationFitParameters, PspParameters, ReductionParameters
 from ..errors import OutputBusyError, PipelineError, ProductWriteError
@@ -62,7 +62,9 @@ def tables_spec(raw_dir, out_dir, *, plots=True, workers=None, scheduler=None, p
     logs = find_balance_logs(raw_dir) if logs is None else sorted(logs)
     inputs = _existing([raw_dir / "campaign.toml", *_files(raw_dir / "balance", "*.toml"), *_files(raw_dir / "balance", "*.csv"), *logs])
     return StageSpec(
-        "tables", inputs, {"reduction": parameters.as_dict(), "plots": plots},
+        "tables",
+        inputs,
+        {"reduction": parameters.as_dict(), "plots": plots},
         lambda: run_tables(raw_dir, out_dir, parameters=parameters, plots=plots, workers=workers, scheduler=scheduler, logs=logs, cache=cache),
     )
 
@@ -73,7 +75,9 @@ def calibrate_spec(raw_dir, out_dir, *, plots=True, parameters=CalibrationFitPar
 
     raw_dir, out_dir = Path(raw_dir), Path(out_dir)
     inputs = _existing([*_files(raw_dir / "balance", "*.toml"), *_files(raw_dir / "balance", "*.csv")])
-    return StageSpec("calibrate", inputs, {"fit": parameters.as_dict(), "plots": plots}, lambda: run_calibrate(raw_dir, out_dir, parameters=parameters, plots=plots))
+    return StageSpec(
+        "calibrate", inputs, {"fit": parameters.as_dict(), "plots": plots}, lambda: run_calibrate(raw_dir, out_dir, parameters=parameters, plots=plots)
+    )
 
 
 def has_calibration_work(raw_dir) -> bool:
@@ -96,10 +100,14 @@ def psp_spec(raw_dir, out_dir, *, plots=True, parameters=PspParameters(), condit
     files = _files(raw_dir / "psp")
     if conditions is not None:
         chosen = {Path(c).name for c in conditions}
-        files = [f for f in files if "conditions" not in f.relative_to(raw_dir / "psp").parts[:1] or f.relative_to(raw_dir / "psp" / "conditions").parts[0] in chosen]
+        files = [
+            f for f in files if "conditions" not in f.relative_to(raw_dir / "psp").parts[:1] or f.relative_to(raw_dir / "psp" / "conditions").parts[0] in chosen
+        ]
     inputs = _existing([raw_dir / "campaign.toml", *files])
     return StageSpec(
-        "psp", inputs, {"psp": parameters.as_dict(), "plots": plots},
+        "psp",
+        inputs,
+        {"psp": parameters.as_dict(), "plots": plots},
         lambda: run_psp(raw_dir, out_dir, parameters=parameters, plots=plots, conditions=conditions, cache=cache, workers=workers, scheduler=scheduler),
     )
 
@@ -110,7 +118,9 @@ def trajectory_spec(tables, kick_path, out_dir, *, plots=True, sweep=True, worke
 
     tables, kick_path = Path(tables), Path(kick_path)
     return StageSpec(
-        f"trajectory:{kick_path.stem}", _existing([tables, kick_path]), {"plots": plots, "sweep": sweep},
+        f"trajectory:{kick_path.stem}",
+        _existing([tables, kick_path]),
+        {"plots": plots, "sweep": sweep},
         lambda: run_trajectory(tables, kick_path, out_dir, plots=plots, sweep=sweep, workers=workers, scheduler=scheduler),
     )
 
@@ -123,7 +133,9 @@ def kicks_spec(tables, kicks_path, out_dir, *, kick_path=None, workers=None, sch
     tables, kicks_path = Path(tables), Path(kicks_path)
     inputs = _existing([tables, kicks_path, *([Path(kick_path)] if kick_path else [])])
     return StageSpec(
-        f"kicks:{kicks_path.stem}", inputs, {},
+        f"kicks:{kicks_path.stem}",
+        inputs,
+        {},
         lambda: run_kick_table(tables, kicks_path, out_dir, defaults=read_kick(kick_path) if kick_path else None, workers=workers, scheduler=scheduler),
     )
 
@@ -134,7 +146,9 @@ def dispersion_spec(tables, kick_path, out_dir, *, samples=None, plots=True, wor
 
     tables, kick_path = Path(tables), Path(kick_path)
     return StageSpec(
-        f"dispersion:{kick_path.stem}", _existing([tables, kick_path]), {"samples": samples, "plots": plots},
+        f"dispersion:{kick_path.stem}",
+        _existing([tables, kick_path]),
+        {"samples": samples, "plots": plots},
         lambda: run_dispersion_stage(tables, kick_path, out_dir, samples=samples, plots=plots, workers=workers, scheduler=scheduler),
     )
 
@@ -205,19 +219,25 @@ def summary_lines(outcomes, raw_dir, out_dir) -> list[str]:
         if o.status == "failed":
             detail = "could not run (see stderr)"
         elif o.label == "calibrate" and f:
-            detail = (f"{f.get('form')} form on {f.get('load_points')} load points ({f.get('check_points')} check); 2 sigma <= {f.get('two_sigma_fit_pct_max')} % of capacity (fit), "
-                      f"<= {f.get('two_sigma_check_pct_max')} % (check); {f.get('outliers')} outliers")
+            detail = (
+                f"{f.get('form')} form on {f.get('load_points')} load points ({f.get('check_points')} check); 2 sigma <= {f.get('two_sigma_fit_pct_max')} % of capacity (fit), "
+                f"<= {f.get('two_sigma_check_pct_max')} % (check); {f.get('outliers')} outliers"
+            )
         elif o.label == "tables" and f:
             shape = " x ".join(str(n) for n in f.get("table_shape", ()))
             detail = f"{f.get('runs_reduced', '?')} wind-on runs reduced, {f.get('runs_rejected', '?')} rejected; table {shape} (alpha x sigma) with {f.get('table_nan_points')} NaN points"
         elif o.label == "psp" and f:
-            detail = (f"{f.get('conditions_processed', '?')} conditions, {f.get('conditions_failed', 0)} failed; registration RMS <= {f.get('registration_rms_px_max', '?')} px; "
-                      f"tap residual RMS after correction <= {f.get('tap_rms_after_pa_max', '?')} Pa")
+            detail = (
+                f"{f.get('conditions_processed', '?')} conditions, {f.get('conditions_failed', 0)} failed; registration RMS <= {f.get('registration_rms_px_max', '?')} px; "
+                f"tap residual RMS after correction <= {f.get('tap_rms_after_pa_max', '?')} Pa"
+            )
         elif o.label == "trajectory" and f:
             detail = f"hang time {f.get('hang_time_s')} s, max height {f.get('max_height_m')} m, lateral deviation {f.get('lateral_deviation_m')} m"
         elif o.label == "dispersion" and f:
-            detail = (f"{f.get('samples')} samples: 95 % landing ellipse {f.get('ellipse95_semi_major_m')} x {f.get('ellipse95_semi_minor_m')} m, "
-                      f"tables' share of the landing variance {f.get('tables_share')}")
+            detail = (
+                f"{f.get('samples')} samples: 95 % landing ellipse {f.get('ellipse95_semi_major_m')} x {f.get('ellipse95_semi_minor_m')} m, "
+                f"tables' share of the landing variance {f.get('tables_share')}"
+            )
         elif o.label == "qa":
             detail = f"{out_dir}/qa/index.html ({f.get('figures_on_page', '?')} figures, {f.get('missing_on_page', 0)} missing)"
         else:

@@ -26,6 +26,8 @@ def run_calibrate(raw_dir, out_dir, *, parameters: CalibrationFitParameters = Ca
     if given.form != "fit" and not schedule.is_file():
         raise RawDataError(schedule, f"no loading schedule: a {given.form} calibration is used as given and there is nothing to judge it on")
     resolved = resolve_calibration(raw_dir, given, parameters=parameters)
+    if resolved.judged is None or resolved.loadings is None:  # the schedule exists: resolve judged it
+        raise RawDataError(schedule, "the loading schedule could not be used")
     calibration_file = raw_dir / "balance" / "calibration.toml"
     hashes = input_hashes([calibration_file, schedule], raw_dir)
     prov = provenance_attrs("calibrate", hashes, parameters.as_dict())

@@ -12,8 +12,8 @@ from ..config import PspParameters
 from ..errors import RawDataError
 from ..io.figures import save_figure
 from ..io.netcdf import write_dataset_atomic
-from ..io.run_cache import cache_key, file_identity
 from ..io.psp import find_conditions
+from ..io.run_cache import cache_key, file_identity
 from ..parallel import parallel_map
 from ..provenance import provenance_attrs
 from ..psp.campaign import prepare_psp_campaign, reduce_condition_job
@@ -25,7 +25,9 @@ def _condition_key(folder: Path, shared_inputs, parameters: PspParameters) -> st
     return cache_key("psp", parameters.as_dict(), [(str(p.parent), file_identity(p)) for p in files])
 
 
-def run_psp(raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), plots: bool = True, conditions=None, cache=None, workers=None, scheduler=None) -> StageReport:
+def run_psp(
+    raw_dir, out_dir, *, parameters: PspParameters = PspParameters(), plots: bool = True, conditions=None, cache=None, workers=None, scheduler=None
+) -> StageReport:
     """Reduce every PSP condition of a campaign (or the ``conditions`` folders given); a bad
     condition is reported and skipped. With a ``cache`` (:class:`~pipeline.io.run_cache.RunCache`)
     a condition whose files are unchanged is not reduced again."""

@@ -13,30 +13,72 @@ import numpy as np
 from ..balance.reduce import FLAG_CAPACITY, FLAG_REJECTED
 from ..errors import PipelineError
 from ..io.campaign import read_campaign
-from ..io.text import write_text_atomic
 from ..io.netcdf import read_dataset
+from ..io.text import write_text_atomic
 from ..qa.report import Figure, Section, render_report
 from .report import StageReport
 from .state import read_state, stage_products
 
 CAPTIONS = {
-    "balance_zero_drift": ("Electrical zero drift", "Each bridge's zero over the session, from the no-load acquisitions. Good: a few micro-V/V, smooth, with no-load acquisitions at the start and the end (the reduction interpolates linearly between them)."),
-    "balance_calibration": ("Calibration convergence and spikes", "AIAA R-091 iterations per wind-on run and spikes replaced. Good: a handful of iterations everywhere, no rejected runs, a few spikes at most."),
-    "balance_spectra": ("Wind-on load spectra", "Power spectra of D, L, Y, M of one wind-on run. Good: a broad shedding hump near St 0.2 on the diameter, a narrow mount-mode peak, mains lines, and nothing unexplained near 0 Hz."),
-    "balance_cy_vs_sigma": ("Side force against lace angle (paper Fig. 2)", "C_Y against sigma at each alpha with standard errors. Good: C_Y about 0 at alpha 0, one cycle per turn at 30 deg, a fragmented curve at 60 and four cycles at 90 (the four seams)."),
-    "balance_coefficients_vs_alpha": ("Coefficients against angle of attack", "Sigma-mean C_D, C_L, C_M, C_Y with standard errors and the spread over sigma. Good: smooth curves, C_L and C_M near 0 at 0 and 90 deg, C_D rising with alpha, error bars much smaller than the spread."),
-    "psp_calibration": ("Paint calibration", "Chamber data I_ref/I against P/P_ref per temperature with the fitted A(T) + B(T) P/P_ref. Good: straight parallel-ish lines, residuals of order 1e-3 without a trend."),
-    "psp_registration": ("Registration residuals", "Marker residuals after mapping wind-on onto wind-off through the model (vectors magnified). Good: RMS well under 1 px, no systematic pattern."),
-    "psp_taps": ("Pressure taps", "Tap pressure against PSP pressure around each tap, before and after the in-situ correction. Good: after the correction the points lie on the line within a few tens of Pa."),
-    "psp_cp_sigma_sweep": ("C_P against lace angle (paper Fig. 5 style)", "The angle of attack with the most conditions (its value is in the figure's title), the smooth ellipsoid first when there is one, then each lace angle, on the paper's scale (-2.5 to 1.0). Good (paper, alpha 90): a stagnation line in red, and a deep low-pressure region beside the seam only at sigma 60."),
-    "psp_cp_surface": ("C_P on the body surface", "Every condition unwrapped onto azimuth from the lace and axial position, so conditions can be compared on the body itself. Good: the stagnation region centred on the dashed line (azimuth = sigma), and at alpha 90 / sigma 60 a low-pressure band just beyond the seam that stands 60 deg from it."),
-    "psp_cp_alpha_sweep": ("C_P against angle of attack (paper Fig. 6 style)", "The lace angle with the most conditions at different angles of attack (its value is in the title). Good (paper, sigma 60): low pressure beside the seam at alpha 60 only."),
-    "trajectory_spin_sweep": ("Spin sweep", "Lateral deviation at landing against spin rate, one line per initial roll angle, and the seam side force's own share. Good (the paper's claim): the spread over roll grows for the slowest spins."),
+    "balance_zero_drift": (
+        "Electrical zero drift",
+        "Each bridge's zero over the session, from the no-load acquisitions. Good: a few micro-V/V, smooth, with no-load acquisitions at the start and the end (the reduction interpolates linearly between them).",
+    ),
+    "balance_calibration": (
+        "Calibration convergence and spikes",
+        "AIAA R-091 iterations per wind-on run and spikes replaced. Good: a handful of iterations everywhere, no rejected runs, a few spikes at most.",
+    ),
+    "balance_spectra": (
+        "Wind-on load spectra",
+        "Power spectra of D, L, Y, M of one wind-on run. Good: a broad shedding hump near St 0.2 on the diameter, a narrow mount-mode peak, mains lines, and nothing unexplained near 0 Hz.",
+    ),
+    "balance_cy_vs_sigma": (
+        "Side force against lace angle (paper Fig. 2)",
+        "C_Y against sigma at each alpha with standard errors. Good: C_Y about 0 at alpha 0, one cycle per turn at 30 deg, a fragmented curve at 60 and four cycles at 90 (the four seams).",
+    ),
+    "balance_coefficients_vs_alpha": (
+        "Coefficients against angle of attack",
+        "Sigma-mean C_D, C_L, C_M, C_Y with standard errors and the spread over sigma. Good: smooth curves, C_L and C_M near 0 at 0 and 90 deg, C_D rising with alpha, error bars much smaller than the spread.",
+    ),
+    "psp_calibration": (
+        "Paint calibration",
+        "Chamber data I_ref/I against P/P_ref per temperature with the fitted A(T) + B(T) P/P_ref. Good: straight parallel-ish lines, residuals of order 1e-3 without a trend.",
+    ),
+    "psp_registration": (
+        "Registration residuals",
+        "Marker residuals after mapping wind-on onto wind-off through the model (vectors magnified). Good: RMS well under 1 px, no systematic pattern.",
+    ),
+    "psp_taps": (
+        "Pressure taps",
+        "Tap pressure against PSP pressure around each tap, before and after the in-situ correction. Good: after the correction the points lie on the line within a few tens of Pa.",
+    ),
+    "psp_cp_sigma_sweep": (
+        "C_P against lace angle (paper Fig. 5 style)",
+        "The angle of attack with the most conditions (its value is in the figure's title), the smooth ellipsoid first when there is one, then each lace angle, on the paper's scale (-2.5 to 1.0). Good (paper, alpha 90): a stagnation line in red, and a deep low-pressure region beside the seam only at sigma 60.",
+    ),
+    "psp_cp_surface": (
+        "C_P on the body surface",
+        "Every condition unwrapped onto azimuth from the lace and axial position, so conditions can be compared on the body itself. Good: the stagnation region centred on the dashed line (azimuth = sigma), and at alpha 90 / sigma 60 a low-pressure band just beyond the seam that stands 60 deg from it.",
+    ),
+    "psp_cp_alpha_sweep": (
+        "C_P against angle of attack (paper Fig. 6 style)",
+        "The lace angle with the most conditions at different angles of attack (its value is in the title). Good (paper, sigma 60): low pressure beside the seam at alpha 60 only.",
+    ),
+    "trajectory_spin_sweep": (
+        "Spin sweep",
+        "Lateral deviation at landing against spin rate, one line per initial roll angle, and the seam side force's own share. Good (the paper's claim): the spread over roll grows for the slowest spins.",
+    ),
 }
 TRAJECTORY_CAPTIONS = {
-    "views": ("Side and top views (paper Fig. 10)", "Height and lateral position against down-field distance, with the seam side force and with C_Y set to zero. Good: hang time near 4.2 s and maximum height near 21.2 m for the paper's kick."),
+    "views": (
+        "Side and top views (paper Fig. 10)",
+        "Height and lateral position against down-field distance, with the seam side force and with C_Y set to zero. Good: hang time near 4.2 s and maximum height near 21.2 m for the paper's kick.",
+    ),
     "3d": ("Flight in 3-D", "The path with the ball's long axis drawn along it. Good: a smooth path, the ball turning over as it flies."),
-    "angles": ("Angles along the flight", "Angle of attack, lace angle and C_Y against time. Good: alpha and sigma continuous (sigma wraps at 360), C_Y within the table's range."),
+    "angles": (
+        "Angles along the flight",
+        "Angle of attack, lace angle and C_Y against time. Good: alpha and sigma continuous (sigma wraps at 360), C_Y within the table's range.",
+    ),
 }
 
 
@@ -77,9 +119,15 @@ def _latest_run_table(out_dir):
 
 
 DISPERSION_CAPTIONS = {
-    "landing": ("Landing points on the pitch", "Every sample's landing point and the 95 % ellipse on a plan of the pitch (field axes: X_E down-field from the kicker's goal line, Y_E from the left touch line; 22 m, halfway and 10 m lines), and a close-up with the variance split. Good: an ellipse that fits the kick's purpose; a tables' share that is small means the tunnel's random errors do not limit the prediction."),
+    "landing": (
+        "Landing points on the pitch",
+        "Every sample's landing point and the 95 % ellipse on a plan of the pitch (field axes: X_E down-field from the kicker's goal line, Y_E from the left touch line; 22 m, halfway and 10 m lines), and a close-up with the variance split. Good: an ellipse that fits the kick's purpose; a tables' share that is small means the tunnel's errors (random and calibration) do not limit the prediction.",
+    ),
     "hang_time": ("Hang time", "Histogram of the hang time over the samples. Good: a single hump around the nominal flight (paper Fig. 10: 4.2 s)."),
-    "spin": ("Lateral deviation against spin rate", "The kick's spread flown at each spin rate, with the table as measured and with C_Y set to zero: median, 5-95 % band and standard deviation. Where the two curves part, the seam side force adds to the spread; where they coincide, the kick's own spread (attitude, wind) dominates it."),
+    "spin": (
+        "Lateral deviation against spin rate",
+        "The kick's spread flown at each spin rate, with the table as measured and with C_Y set to zero: median, 5-95 % band and standard deviation. Where the two curves part, the seam side force adds to the spread; where they coincide, the kick's own spread (attitude, wind) dominates it.",
+    ),
 }
 
 
@@ -94,13 +142,38 @@ def _dispersion_section(out_dir: Path, qa_dir: Path) -> Section:
     for path in summaries:
         s = json.loads(path.read_text())
         e, share = s["ellipse95_m"], s["landing_variance_share"]
-        rows.append([s["name"], s["samples"], s["landed"], " ".join(f"{v:.2f}" for v in s["landing_mean_m"]), " ".join(f"{v:.2f}" for v in s["landing_std_m"]),
-                     f"{e['semi_major']:.2f} x {e['semi_minor']:.2f} at {e['angle_deg']:+.0f} deg", f"{s['hang_time_mean_s']:.3f} +- {s['hang_time_std_s']:.3f}",
-                     f"{100 * share['kick_spread']:.2f} %", f"{100 * share['tables']:.2f} %"])
+        rows.append(
+            [
+                s["name"],
+                s["samples"],
+                s["landed"],
+                " ".join(f"{v:.2f}" for v in s["landing_mean_m"]),
+                " ".join(f"{v:.2f}" for v in s["landing_std_m"]),
+                f"{e['semi_major']:.2f} x {e['semi_minor']:.2f} at {e['angle_deg']:+.0f} deg",
+                f"{s['hang_time_mean_s']:.3f} +- {s['hang_time_std_s']:.3f}",
+                f"{100 * share['kick_spread']:.4g} %",
+                f"{100 * share['tables']:.2g} %",
+            ]
+        )
         for stem_part, (title, caption) in DISPERSION_CAPTIONS.items():
             _figure(qa_dir, f"dispersion_{s['name']}_{stem_part}", f"{title}: {s['name']}", caption, section, "run make dispersion")
-    section.tables.append(("Monte Carlo of the kick's spread and the tables' standard errors",
-                           ["kick", "samples", "landed", "mean landing X, Y [m]", "std X, Y [m]", "95 % ellipse [m]", "hang time [s]", "variance: kick spread", "variance: tables"], rows))
+    section.tables.append(
+        (
+            "Monte Carlo of the kick's spread and the tables' standard errors",
+            [
+                "kick",
+                "samples",
+                "landed",
+                "mean landing X, Y [m]",
+                "std X, Y [m]",
+                "95 % ellipse [m]",
+                "hang time [s]",
+                "variance: kick spread",
+                "variance: tables",
+            ],
+            rows,
+        )
+    )
     return section
 
 
@@ -123,15 +196,26 @@ def _calibration_section(out_dir: Path, qa_dir: Path) -> Section | None:
     )
     names = list(ds["component_name"].values)
     section.tables.append(
-        ("Load residuals, 2 sigma (twice the RMS) in % of capacity", ["points", *names],
-         [["fit", *(_fmt(v) for v in ds["two_sigma_fit"].values)], ["check", *(_fmt(v) for v in ds["two_sigma_check"].values)]])
+        (
+            "Load residuals, 2 sigma (twice the RMS) in % of capacity",
+            ["points", *names],
+            [["fit", *(_fmt(v) for v in ds["two_sigma_fit"].values)], ["check", *(_fmt(v) for v in ds["two_sigma_check"].values)]],
+        )
     )
     terms = terms_table(ds)
     if terms is not None:
         section.tables.append(("Math model: second-order terms per bridge (the six linear terms are always kept)", *terms))
     for stem, title, caption in (
-        ("calibration_residuals", "Load residuals against load point", f"Recovered minus applied load in % of capacity, coloured by rig series, check loads as open diamonds, the grey band +-{BAND_PCT:g} %. Good: points scattered evenly about 0 inside the band, no series offset or trend with load, check loads like the fit points."),
-        ("calibration_applied_recovered", "Recovered against applied loads", "The loads the calibration recovers from the outputs, by the tables' own inversion, against the loads the rig applied. Good: every point on the line of equality over the full range, up and down."),
+        (
+            "calibration_residuals",
+            "Load residuals against load point",
+            f"Recovered minus applied load in % of capacity, coloured by rig series, check loads as open diamonds, the grey band +-{BAND_PCT:g} %. Good: points scattered evenly about 0 inside the band, no series offset or trend with load, check loads like the fit points.",
+        ),
+        (
+            "calibration_applied_recovered",
+            "Recovered against applied loads",
+            "The loads the calibration recovers from the outputs, by the tables' own inversion, against the loads the rig applied. Good: every point on the line of equality over the full range, up and down.",
+        ),
     ):
         _figure(qa_dir, stem, title, caption, section, "run make calibration")
     return section
@@ -178,8 +262,11 @@ def run_qa(raw_dir, out_dir, *, live: LiveStatus | None = None) -> StageReport:
     overview = Section("Campaign and conditions")
     if model is not None:
         overview.tables.append(
-            ("Model (full-size ball)", ["length [m]", "diameter [m]", "S [m^2]", "l [m]", "mass [kg]"],
-             [[model.length_m, model.diameter_m, model.reference_area_m2, model.reference_length_m, model.mass_kg]])
+            (
+                "Model (full-size ball)",
+                ["length [m]", "diameter [m]", "S [m^2]", "l [m]", "mass [kg]"],
+                [[model.length_m, model.diameter_m, model.reference_area_m2, model.reference_length_m, model.mass_kg]],
+            )
         )
     rows, failures = _latest_run_table(out_dir)
     if rows:
@@ -198,14 +285,42 @@ def run_qa(raw_dir, out_dir, *, live: LiveStatus | None = None) -> StageReport:
         flags = runs["flags"].values.astype(int)
         rejected = (flags & FLAG_REJECTED) != 0
         overview.tables.append(
-            ("Balance campaign", ["wind-on runs", "reduced", "rejected", "over capacity", "no-load zeros", "alpha values [deg]", "sigma values", "grid points without a valid run"],
-             [[runs.sizes["run"], int((~rejected).sum()), int(rejected.sum()), int(((flags & FLAG_CAPACITY) != 0).sum()), runs.sizes["zero_run"],
-               " ".join(f"{a:g}" for a in table["alpha"].values), table.sizes["sigma"], int(np.isnan(table["CD"].values).sum())]])
+            (
+                "Balance campaign",
+                [
+                    "wind-on runs",
+                    "reduced",
+                    "rejected",
+                    "over capacity",
+                    "no-load zeros",
+                    "alpha values [deg]",
+                    "sigma values",
+                    "grid points without a valid run",
+                ],
+                [
+                    [
+                        runs.sizes["run"],
+                        int((~rejected).sum()),
+                        int(rejected.sum()),
+                        int(((flags & FLAG_CAPACITY) != 0).sum()),
+                        runs.sizes["zero_run"],
+                        " ".join(f"{a:g}" for a in table["alpha"].values),
+                        table.sizes["sigma"],
+                        int(np.isnan(table["CD"].values).sum()),
+                    ]
+                ],
+            )
         )
         if rejected.any():
             balance.tables.append(
-                ("Rejected runs", ["run", "alpha [deg]", "sigma [deg]", "reason"],
-                 [[runs["run_id"].values[k], _fmt(runs["alpha"].values[k]), _fmt(runs["sigma"].values[k]), runs["rejection_reason"].values[k]] for k in np.flatnonzero(rejected)])
+                (
+                    "Rejected runs",
+                    ["run", "alpha [deg]", "sigma [deg]", "reason"],
+                    [
+                        [runs["run_id"].values[k], _fmt(runs["alpha"].values[k]), _fmt(runs["sigma"].values[k]), runs["rejection_reason"].values[k]]
+                        for k in np.flatnonzero(rejected)
+                    ],
+                )
             )
         else:
             balance.intro = "<span class='ok'>No wind-on run was rejected.</span>"
@@ -224,9 +339,36 @@ def run_qa(raw_dir, out_dir, *, live: LiveStatus | None = None) -> StageReport:
             cond = read_dataset(path)
             any_taps = any_taps or cond.sizes.get("tap", 0) > 0
             a = cond.attrs
-            rows.append([a.get("condition"), _fmt(a.get("alpha_deg")), _fmt(a.get("sigma_deg")), a.get("surface"), f"{a.get('registration_rms_px', np.nan):.3f}",
-                         a.get("valid_pixels"), f"{a.get('tap_residual_rms_before_pa', np.nan):.0f}", f"{a.get('tap_residual_rms_after_pa', np.nan):.0f}", a.get("tap_correction")])
-        overview.tables.append(("PSP conditions", ["condition", "alpha [deg]", "sigma [deg]", "surface", "registration RMS [px]", "valid pixels", "tap RMS before [Pa]", "tap RMS after [Pa]", "correction"], rows))
+            rows.append(
+                [
+                    a.get("condition"),
+                    _fmt(a.get("alpha_deg")),
+                    _fmt(a.get("sigma_deg")),
+                    a.get("surface"),
+                    f"{a.get('registration_rms_px', np.nan):.3f}",
+                    a.get("valid_pixels"),
+                    f"{a.get('tap_residual_rms_before_pa', np.nan):.0f}",
+                    f"{a.get('tap_residual_rms_after_pa', np.nan):.0f}",
+                    a.get("tap_correction"),
+                ]
+            )
+        overview.tables.append(
+            (
+                "PSP conditions",
+                [
+                    "condition",
+                    "alpha [deg]",
+                    "sigma [deg]",
+                    "surface",
+                    "registration RMS [px]",
+                    "valid pixels",
+                    "tap RMS before [Pa]",
+                    "tap RMS after [Pa]",
+                    "correction",
+                ],
+                rows,
+            )
+        )
         report.figures["psp_conditions"] = len(psp_files)
     else:
         psp.missing.append("No PSP products (run make psp, with a campaign that has PSP data).")
@@ -243,10 +385,25 @@ def run_qa(raw_dir, out_dir, *, live: LiveStatus | None = None) -> StageReport:
         rows = []
         for path in summaries:
             s = json.loads(path.read_text())
-            rows.append([s["name"], f"{s['hang_time_s']:.3f}", f"{s['max_height_m']:.2f}", " ".join(f"{v:.1f}" for v in s["landing_position_m"]), f"{s['range_m']:.2f}", f"{s['lateral_deviation_m']:+.2f}"])
+            rows.append(
+                [
+                    s["name"],
+                    f"{s['hang_time_s']:.3f}",
+                    f"{s['max_height_m']:.2f}",
+                    " ".join(f"{v:.1f}" for v in s["landing_position_m"]),
+                    f"{s['range_m']:.2f}",
+                    f"{s['lateral_deviation_m']:+.2f}",
+                ]
+            )
             for stem_part, (title, caption) in TRAJECTORY_CAPTIONS.items():
                 _figure(qa_dir, f"trajectory_{s['name']}_{stem_part}", f"{title}: {s['name']}", caption, flight, "run make trajectory")
-        flight.tables.append(("Kicks (paper Fig. 10: hang time 4.2 s, maximum height 21.2 m)", ["kick", "hang time [s]", "max height [m]", "landing X, Y [m]", "range [m]", "lateral [m]"], rows))
+        flight.tables.append(
+            (
+                "Kicks (paper Fig. 10: hang time 4.2 s, maximum height 21.2 m)",
+                ["kick", "hang time [s]", "max height [m]", "landing X, Y [m]", "range [m]", "lateral [m]"],
+                rows,
+            )
+        )
     else:
         flight.missing.append("No trajectory products (run make trajectory).")
     sweep = out_dir / "trajectory" / "spin_sweep.csv"

@@ -12,12 +12,12 @@ import xarray as xr
 
 from ..balance.campaign import loadings_path, reduce_balance_campaign, resolve_calibration
 from ..balance.reduce import FLAG_REJECTED, FLAG_ZERO_EXTRAPOLATED
+from ..balance.uncertainty import parameter_modes
 from ..config import ReductionParameters
 from ..io import read_calibration, read_campaign
 from ..io.figures import save_figure
 from ..io.netcdf import write_dataset_atomic
 from ..provenance import cf_global_attrs, input_hashes, provenance_attrs
-from ..balance.uncertainty import parameter_modes
 from ..tables import build_coefficient_table
 from .report import StageReport
 
@@ -43,8 +43,9 @@ def reduce_tables(raw_dir, *, parameters: ReductionParameters = ReductionParamet
     resolved = resolve_calibration(raw_dir, given)
     calibration = resolved.used
     fitted = resolved.fit is not None
-    reduction = reduce_balance_campaign(raw_dir, campaign, calibration, parameters, workers=workers, scheduler=scheduler, logs=logs, cache=cache,
-                                        calibration_sensitivity=fitted)
+    reduction = reduce_balance_campaign(
+        raw_dir, campaign, calibration, parameters, workers=workers, scheduler=scheduler, logs=logs, cache=cache, calibration_sensitivity=fitted
+    )
     runs, planned = reduction.runs, reduction.planned_attitudes_deg
     schedule = loadings_path(raw_dir, given)
     inputs = [raw_dir / "campaign.toml", raw_dir / "balance" / "calibration.toml", *reduction.log_paths]
@@ -75,7 +76,9 @@ def reduce_tables(raw_dir, *, parameters: ReductionParameters = ReductionParamet
         diameter_m=model.diameter_m,
         decimals=parameters.attitude_decimals,
         planned_attitudes_deg=planned,
-        calibration_modes=None if not fitted else reduction.calibration_sensitivity @ parameter_modes([b.covariance for b in resolved.fit.bridges]),
+        calibration_modes=None
+        if resolved.fit is None or reduction.calibration_sensitivity is None
+        else reduction.calibration_sensitivity @ parameter_modes([b.covariance for b in resolved.fit.bridges]),
     )
     table.attrs.update(
         {
@@ -91,7 +94,9 @@ def reduce_tables(raw_dir, *, parameters: ReductionParameters = ReductionParamet
     return TablesResult(runs, table, tuple(reduction.failures), prov)
 
 
-def run_tables(raw_dir, out_dir, *, parameters: ReductionParameters = ReductionParameters(), plots: bool = True, workers=None, scheduler=None, logs=None, cache=None) -> StageReport:
+def run_tables(
+    raw_dir, out_dir, *, parameters: ReductionParameters = ReductionParameters(), plots: bool = True, workers=None, scheduler=None, logs=None, cache=None
+) -> StageReport:
     """Run the balance stage on a campaign folder and write its products."""
     out_dir = Path(out_dir)
     report = StageReport("tables")

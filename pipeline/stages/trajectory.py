@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import warnings
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -16,8 +16,8 @@ from ..config import KickConfig
 from ..errors import ConfigError, ProductError
 from ..io.figures import save_figure
 from ..io.kick import read_kick, read_kick_table
-from ..io.text import write_json_atomic, write_text_atomic
 from ..io.netcdf import read_dataset, write_dataset_atomic
+from ..io.text import write_json_atomic, write_text_atomic
 from ..provenance import cf_global_attrs, file_sha256, provenance_attrs
 from ..tables import validate_coefficient_table
 from ..trajectory.aerodynamics import CoefficientLookup
@@ -78,7 +78,9 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
     prov = provenance_attrs("trajectory", hashes, {"kick": dataclasses.asdict(kick)})
     summary["provenance"] = {k: (json.loads(v) if k in ("input_sha256", "parameters") else v) for k, v in prov.items()}
     report.products.append(write_json_atomic(summary, folder / f"{kick.name}.json"))
-    report.figures.update({"hang_time_s": summary["hang_time_s"], "max_height_m": summary["max_height_m"], "lateral_deviation_m": summary["lateral_deviation_m"]})
+    report.figures.update(
+        {"hang_time_s": summary["hang_time_s"], "max_height_m": summary["max_height_m"], "lateral_deviation_m": summary["lateral_deviation_m"]}
+    )
     if plots:
         from ..qa import trajectory as figs
 
@@ -180,13 +182,17 @@ def run_dispersion_stage(tables, kick_path, out_dir, *, samples=None, plots=True
     report = StageReport("dispersion")
     kick = read_kick(kick_path)
     _, table = load_lookup(tables)
-    missing = [f"{name}_std_error" for name in ("CD", "CL", "CY", "CM") if f"{name}_std_error" not in table or not np.isfinite(table[f"{name}_std_error"].values).all()]
+    missing = [
+        f"{name}_std_error" for name in ("CD", "CL", "CY", "CM") if f"{name}_std_error" not in table or not np.isfinite(table[f"{name}_std_error"].values).all()
+    ]
     if missing and kick.dispersion.table_errors:
         raise ProductError(tables, f"{', '.join(missing)} missing or not finite; the table errors cannot be drawn (or set table_errors = false)")
     result = run_dispersion(kick, table, samples=samples, workers=workers, scheduler=scheduler, progress=_progress("dispersion"))
     failed = int(np.count_nonzero(result.total.status != 0))
     if failed:
-        report.fail(f"{kick_path}: {failed} of {result.samples} dispersion samples did not land within max_time_s = {kick.simulation.max_time_s:g} s (left out of the statistics)")
+        report.fail(
+            f"{kick_path}: {failed} of {result.samples} dispersion samples did not land within max_time_s = {kick.simulation.max_time_s:g} s (left out of the statistics)"
+        )
     if failed == result.samples:
         raise ConfigError(kick_path, "no dispersion sample landed")
     summary = dispersion_summary(kick.name, result)
@@ -207,8 +213,14 @@ def run_dispersion_stage(tables, kick_path, out_dir, *, samples=None, plots=True
     report.products.append(write_dataset_atomic(ds, folder / f"{kick.name}_dispersion.nc"))
     summary["provenance"] = {k: (json.loads(v) if k in ("input_sha256", "parameters") else v) for k, v in prov.items()}
     report.products.append(write_json_atomic(summary, folder / f"{kick.name}_dispersion.json"))
-    report.figures.update({"samples": result.samples, "ellipse95_semi_major_m": summary["ellipse95_m"]["semi_major"],
-                           "ellipse95_semi_minor_m": summary["ellipse95_m"]["semi_minor"], "tables_share": summary["landing_variance_share"]["tables"]})
+    report.figures.update(
+        {
+            "samples": result.samples,
+            "ellipse95_semi_major_m": summary["ellipse95_m"]["semi_major"],
+            "ellipse95_semi_minor_m": summary["ellipse95_m"]["semi_minor"],
+            "tables_share": summary["landing_variance_share"]["tables"],
+        }
+    )
     if plots:
         from ..qa import dispersion as figs
 

@@ -5,11 +5,11 @@ the corrected 3-2-1 Euler-to-quaternion conversion. One compiled right-hand side
 (:mod:`.kernel`) serves the single kick (``solve_ivp``) and the batches (:mod:`.integrator`).
 """
 
-from .kinematics import euler_to_quaternion, quaternion_to_dcm
 from .aerodynamics import CoefficientLookup, aerodynamic_loads_body
-from .flight import FlightResult, simulate_flight, flight_summary, flight_dataset
-from .integrator import BatchOutcome, KickArrays, fly_batch, kick_arrays
 from .batch import fly_kicks
+from .flight import FlightResult, flight_dataset, flight_summary, simulate_flight
+from .integrator import BatchOutcome, KickArrays, fly_batch, kick_arrays
+from .kinematics import euler_to_quaternion, quaternion_to_dcm
 
 __all__ = [
     "euler_to_quaternion",

@@ -72,8 +72,7 @@ class CoefficientLookup:
     def from_arrays(cls, alpha_deg, sigma_deg, cd, cl, cy, cm, *, reference_area_m2, reference_length_m, side_force=True):
         """One table from gridded arrays ``(n_alpha, n_sigma)``; ``side_force=False`` zeroes C_Y."""
         stack = np.stack([np.asarray(v, dtype=float) for v in (cd, cl, cy, cm)], axis=-1)
-        return cls.from_stack(alpha_deg, sigma_deg, stack, reference_area_m2=reference_area_m2,
-                              reference_length_m=reference_length_m, side_force=side_force)
+        return cls.from_stack(alpha_deg, sigma_deg, stack, reference_area_m2=reference_area_m2, reference_length_m=reference_length_m, side_force=side_force)
 
     @classmethod
     def from_table(cls, table, *, side_force=True):
@@ -91,7 +90,7 @@ class CoefficientLookup:
     def n_tables(self) -> int:
         return self.nodes.shape[0]
 
-    def subset(self, tables) -> "CoefficientLookup":
+    def subset(self, tables) -> CoefficientLookup:
         """The tables of the given indices (for a block of kicks)."""
         return CoefficientLookup(self.alpha_deg, self.sigma_deg, np.ascontiguousarray(self.nodes[tables]), self.reference_area_m2, self.reference_length_m)
 
@@ -126,6 +125,17 @@ def aerodynamic_loads_body(u, v, w, density_kg_m3, lookup: CoefficientLookup):
         ``(X_a, Y_a, Z_a, L_a, M_a, N_a, alpha_deg, sigma_deg, CD, CL, CY, CM)``. [N, N m, deg]
     """
     out = np.empty(12)
-    aero_loads(float(u), float(v), float(w), float(density_kg_m3), lookup.nodes, 0, lookup.alpha_deg, lookup.sigma_deg,
-               lookup.reference_area_m2, lookup.reference_length_m, out)
+    aero_loads(
+        float(u),
+        float(v),
+        float(w),
+        float(density_kg_m3),
+        lookup.nodes,
+        0,
+        lookup.alpha_deg,
+        lookup.sigma_deg,
+        lookup.reference_area_m2,
+        lookup.reference_length_m,
+        out,
+    )
     return tuple(float(c) for c in out)

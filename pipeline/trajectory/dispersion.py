@@ -93,7 +93,9 @@ def perturbed_tables(table: xr.Dataset, perturbations, *, side_force: bool = Tru
     nominal = np.stack([table[name].values for name in ("CD", "CL", "CY", "CM")], axis=-1).astype(float)
     stack = np.concatenate([nominal[None], *(nominal[None] + p for p in perturbations)])
     return CoefficientLookup.from_stack(
-        table["alpha"].values, table["sigma"].values, stack,
+        table["alpha"].values,
+        table["sigma"].values,
+        stack,
         reference_area_m2=float(table.attrs["reference_area_m2"]),
         reference_length_m=float(table.attrs["reference_length_m"]),
         side_force=side_force,
@@ -243,17 +245,34 @@ def run_dispersion(
         z_spin = study_rng.standard_normal((m, len(SPREAD_COLUMNS)))
         study = [drawn_kicks(kick, z_spin, fixed={"spin_rev_s": s}) for s in spins]
         study_kicks = KickArrays(**{f: np.concatenate([getattr(k, f) for k in study] * 2) for f in KickArrays.__dataclass_fields__})
-        both = CoefficientLookup(grid.alpha_deg, grid.sigma_deg, np.concatenate([grid.nodes[:1], _without_side_force(grid.nodes[:1])]), grid.reference_area_m2, grid.reference_length_m)
+        pair = CoefficientLookup(
+            grid.alpha_deg,
+            grid.sigma_deg,
+            np.concatenate([grid.nodes[:1], _without_side_force(grid.nodes[:1])]),
+            grid.reference_area_m2,
+            grid.reference_length_m,
+        )
         index = np.repeat([0, 1], spins.size * m)
-        flown = fly_kicks(study_kicks, both, table=index, max_time_s=kick.simulation.max_time_s, workers=workers, scheduler=scheduler)
+        flown = fly_kicks(study_kicks, pair, table=index, max_time_s=kick.simulation.max_time_s, workers=workers, scheduler=scheduler)
         lateral = np.where(flown.status == 0, flown.landing_y_m - study_kicks.y_m, np.nan)
         spin_lateral = lateral[: spins.size * m].reshape(spins.size, m)
-        spin_no_cy = lateral[spins.size * m:].reshape(spins.size, m)
+        spin_no_cy = lateral[spins.size * m :].reshape(spins.size, m)
     else:
         spin_lateral = spin_no_cy = np.zeros((spins.size, 0))
     return DispersionResult(
-        kicks, pieces["total"], pieces.get("spread"), pieces.get("tables"), pieces.get("random"), pieces.get("calibration"),
-        spins, spin_lateral, spin_no_cy, n, seed, with_tables, float(error_scale),
+        kicks,
+        pieces["total"],
+        pieces.get("spread"),
+        pieces.get("tables"),
+        pieces.get("random"),
+        pieces.get("calibration"),
+        spins,
+        spin_lateral,
+        spin_no_cy,
+        n,
+        seed,
+        with_tables,
+        float(error_scale),
     )
 
 
@@ -279,10 +298,13 @@ def dispersion_summary(name: str, result: DispersionResult) -> dict:
 
     def share(part):
         s = float(both.sum())
-        return round(float(part.sum()) / s, 4) if s > 0 else 0.0
+        return float(f"{float(part.sum()) / s:.4g}") if s > 0 else 0.0
 
     def r(x, digits=4):
         return [r(v, digits) for v in x] if isinstance(x, (list, tuple, np.ndarray)) else round(float(x), digits)
+
+    def g(x):  # variances span many decades: significant digits, not decimals
+        return [g(v) for v in x] if isinstance(x, (list, tuple, np.ndarray)) else float(f"{float(x):.6g}")
 
     return {
         "name": name,
@@ -299,22 +321,22 @@ def dispersion_summary(name: str, result: DispersionResult) -> dict:
         "max_height_mean_m": round(stats.height_mean_m, 4),
         "max_height_std_m": round(stats.height_std_m, 5),
         "landing_variance_m2": {
-            "total": r(total, 6),
-            "kick_spread_alone": r(spread, 6),
-            "tables_alone": r(tables, 6),
+            "total": g(total),
+            "kick_spread_alone": g(spread),
+            "tables_alone": g(tables),
             "components": ["landing_x", "landing_y"],
         },
         "landing_variance_share": {
             "kick_spread": share(spread),
             "tables": share(tables),
-            "sum_of_parts_over_total": round(float(both.sum() / total.sum()), 4) if total.sum() > 0 else None,
+            "sum_of_parts_over_total": float(f"{float(both.sum() / total.sum()):.6g}") if total.sum() > 0 else None,
         },
         "table_errors_split": {
             "calibration_common_error": result.calibration_only is not None,
-            "random_point_errors_variance_m2": r(random if result.random_only is not None else tables, 6),
-            "calibration_variance_m2": r(calibration, 6),
+            "random_point_errors_variance_m2": g(random if result.random_only is not None else tables),
+            "calibration_variance_m2": g(calibration),
             "note": "tables' share = each grid point's own random error (independent N(0, std_error)) plus, when the table carries "
-                    "calibration_modes, the fitted calibration's error common to every point; each also flown alone",
+            "calibration_modes, the fitted calibration's error common to every point; each also flown alone",
         },
     }
 
@@ -334,19 +356,38 @@ def dispersion_dataset(result: DispersionResult) -> xr.Dataset:
     ds["landing_y_m"] = ("sample", t.landing_y_m, {"long_name": "Y_E of the ball centre at landing", "units": "m"})
     ds["range_m"] = ("sample", t.landing_x_m - result.kicks.x_m, {"long_name": "X_E change from the kick point at landing", "units": "m"})
     ds["lateral_deviation_m"] = ("sample", t.landing_y_m - result.kicks.y_m, {"long_name": "Y_E change from the kick point at landing", "units": "m"})
-    ds["status"] = ("sample", t.status, {"long_name": "outcome of the flight (0 landed)", "flag_values": np.array([0, 1, 2, 3], dtype=np.int8),
-                                         "flag_meanings": "landed not_landed_in_time_limit starts_on_or_below_ground non_finite_state"})
-    for label, part in (("kick_spread_alone", result.spread_only), ("tables_alone", result.tables_only),
-                        ("random_errors_alone", result.random_only), ("calibration_alone", result.calibration_only)):
+    ds["status"] = (
+        "sample",
+        t.status,
+        {
+            "long_name": "outcome of the flight (0 landed)",
+            "flag_values": np.array([0, 1, 2, 3], dtype=np.int8),
+            "flag_meanings": "landed not_landed_in_time_limit starts_on_or_below_ground non_finite_state",
+        },
+    )
+    for label, part in (
+        ("kick_spread_alone", result.spread_only),
+        ("tables_alone", result.tables_only),
+        ("random_errors_alone", result.random_only),
+        ("calibration_alone", result.calibration_only),
+    ):
         if part is not None:
             ds[f"landing_x_m_{label}"] = ("sample", part.landing_x_m, {"long_name": f"X_E at landing, {label.replace('_', ' ')}", "units": "m"})
             ds[f"landing_y_m_{label}"] = ("sample", part.landing_y_m, {"long_name": f"Y_E at landing, {label.replace('_', ' ')}", "units": "m"})
     if result.spin_lateral.size:
-        ds = ds.assign_coords(spin_rate=("spin_rate", result.spin_rates, {"long_name": "spin rate of the spin study", "units": "s-1", "comment": "revolutions per second"}))
+        ds = ds.assign_coords(
+            spin_rate=("spin_rate", result.spin_rates, {"long_name": "spin rate of the spin study", "units": "s-1", "comment": "revolutions per second"})
+        )
         ds = ds.assign_coords(spin_sample=("spin_sample", np.arange(result.spin_lateral.shape[1], dtype=np.int32), {"long_name": "sample of the spin study"}))
-        ds["spin_study_lateral_deviation_m"] = (("spin_rate", "spin_sample"), result.spin_lateral,
-                                                 {"long_name": "lateral deviation at landing, the kick's spread at a fixed spin rate", "units": "m"})
-        ds["spin_study_lateral_deviation_no_side_force_m"] = (("spin_rate", "spin_sample"), result.spin_lateral_no_cy,
-                                                               {"long_name": "the same draws with C_Y set to zero", "units": "m"})
+        ds["spin_study_lateral_deviation_m"] = (
+            ("spin_rate", "spin_sample"),
+            result.spin_lateral,
+            {"long_name": "lateral deviation at landing, the kick's spread at a fixed spin rate", "units": "m"},
+        )
+        ds["spin_study_lateral_deviation_no_side_force_m"] = (
+            ("spin_rate", "spin_sample"),
+            result.spin_lateral_no_cy,
+            {"long_name": "the same draws with C_Y set to zero", "units": "m"},
+        )
     ds.attrs.update({"samples": n, "seed": result.seed, "table_errors": int(result.table_errors), "table_error_scale": result.error_scale})
     return ds

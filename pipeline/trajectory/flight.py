@@ -46,8 +46,9 @@ def initial_state(kick: KickConfig) -> np.ndarray:
 def ball_and_air(kick: KickConfig) -> np.ndarray:
     """The (8,) parameters of the compiled right-hand side (``kernel.MASS ... WZ``)."""
     ball, air = kick.ball, kick.air
-    return np.array([ball.mass_kg, ball.inertia_longitudinal_kg_m2, ball.inertia_transverse_kg_m2,
-                     air.density_kg_m3, air.gravity_mps2, *air.wind_mps], dtype=float)
+    return np.array(
+        [ball.mass_kg, ball.inertia_longitudinal_kg_m2, ball.inertia_transverse_kg_m2, air.density_kg_m3, air.gravity_mps2, *air.wind_mps], dtype=float
+    )
 
 
 def make_rhs(kick: KickConfig, lookup: CoefficientLookup):
@@ -111,19 +112,17 @@ def simulate_flight(kick: KickConfig, lookup: CoefficientLookup, *, dense: bool 
     def ground(t, y):
         return y[2]
 
-    ground.terminal = True
-    ground.direction = 1.0
+    ground.terminal = True  # type: ignore[attr-defined]  # solve_ivp's event protocol
+    ground.direction = 1.0  # type: ignore[attr-defined]
 
     def apex(t, y):  # dZ_E/dt: the third row of Eq. 1 (no aerodynamics needed)
         c0, c1, c2, c3 = y[QUAT] / np.linalg.norm(y[QUAT])
         u, v, w = y[VEL]
         return 2 * (c3 * c1 - c0 * c2) * u + 2 * (c2 * c3 + c0 * c1) * v + (c0 * c0 + c3 * c3 - c1 * c1 - c2 * c2) * w
 
-    apex.direction = 1.0
+    apex.direction = 1.0  # type: ignore[attr-defined]
 
-    solution = solve_ivp(
-        rhs, (0.0, sim.max_time_s), y0, method=sim.method, rtol=sim.rtol, atol=sim.atol, events=(ground, apex), dense_output=dense
-    )
+    solution = solve_ivp(rhs, (0.0, sim.max_time_s), y0, method=sim.method, rtol=sim.rtol, atol=sim.atol, events=(ground, apex), dense_output=dense)
     if solution.status == -1:
         raise FlightError(f"kick '{kick.name}': integration failed ({solution.message})")
     if not solution.t_events[0].size:
@@ -171,7 +170,7 @@ def flight_history(result: FlightResult, lookup: CoefficientLookup):
     field_velocity = np.einsum("nij,nj->ni", dcm, body_velocity)
     wind_body = np.einsum("nji,j->ni", dcm, np.asarray(kick.air.wind_mps))
     relative = body_velocity - wind_body
-    loads = np.array([aerodynamic_loads_body(*row, kick.air.density_kg_m3, lookup) for row in relative])
+    loads = np.array([aerodynamic_loads_body(row[0], row[1], row[2], kick.air.density_kg_m3, lookup) for row in relative])
     yaw, pitch, roll = quaternion_to_euler(result.state[:, QUAT])
     return {
         "field_velocity": field_velocity,

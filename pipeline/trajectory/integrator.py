@@ -19,9 +19,8 @@ Each kick may carry its own table (the dispersion's perturbed tables): the nodes
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -81,7 +80,7 @@ class KickArrays:
     def n(self) -> int:
         return self.x_m.shape[0]
 
-    def take(self, index) -> "KickArrays":
+    def take(self, index) -> KickArrays:
         """The kicks at ``index`` (an integer array or a slice)."""
         return KickArrays(**{name: getattr(self, name)[index] for name in self.__dataclass_fields__})
 
@@ -90,16 +89,31 @@ def kick_arrays(columns: dict, n: int, defaults) -> KickArrays:
     """``KickArrays`` from columns (``(n,)`` arrays), the rest from a :class:`KickConfig`."""
     ini, ball, air = defaults.initial, defaults.ball, defaults.air
     fallback = {
-        "x_m": ini.position_m[0], "y_m": ini.position_m[1], "z_m": ini.position_m[2],
-        **{name: getattr(ini, name) for name in (
-            "speed_mps", "elevation_deg", "azimuth_deg", "spin_rev_s", "spin_elevation_deg",
-            "spin_azimuth_deg", "yaw_deg", "pitch_deg", "roll_deg")},
+        "x_m": ini.position_m[0],
+        "y_m": ini.position_m[1],
+        "z_m": ini.position_m[2],
+        **{
+            name: getattr(ini, name)
+            for name in (
+                "speed_mps",
+                "elevation_deg",
+                "azimuth_deg",
+                "spin_rev_s",
+                "spin_elevation_deg",
+                "spin_azimuth_deg",
+                "yaw_deg",
+                "pitch_deg",
+                "roll_deg",
+            )
+        },
         "mass_kg": ball.mass_kg,
         "inertia_longitudinal_kg_m2": ball.inertia_longitudinal_kg_m2,
         "inertia_transverse_kg_m2": ball.inertia_transverse_kg_m2,
         "density_kg_m3": air.density_kg_m3,
         "gravity_mps2": air.gravity_mps2,
-        "wind_x_mps": air.wind_mps[0], "wind_y_mps": air.wind_mps[1], "wind_z_mps": air.wind_mps[2],
+        "wind_x_mps": air.wind_mps[0],
+        "wind_y_mps": air.wind_mps[1],
+        "wind_z_mps": air.wind_mps[2],
     }
     values = {}
     for name, default in fallback.items():
@@ -117,9 +131,7 @@ def initial_states(kicks: KickArrays) -> np.ndarray:
     cf, sf = np.cos(kicks.roll_deg * half), np.sin(kicks.roll_deg * half)
     ct, st = np.cos(kicks.pitch_deg * half), np.sin(kicks.pitch_deg * half)
     cp, sp = np.cos(kicks.yaw_deg * half), np.sin(kicks.yaw_deg * half)
-    q = np.array(
-        [cf * ct * cp + sf * st * sp, sf * ct * cp - cf * st * sp, cf * st * cp + sf * ct * sp, cf * ct * sp - sf * st * cp]
-    )
+    q = np.array([cf * ct * cp + sf * st * sp, sf * ct * cp - cf * st * sp, cf * st * cp + sf * ct * sp, cf * ct * sp - sf * st * cp])
     m = _dcm(q)
 
     def direction(elevation_deg, azimuth_deg):
@@ -168,11 +180,11 @@ class BatchOutcome:
     landing_y_m: np.ndarray
     status: np.ndarray
 
-    def take(self, index) -> "BatchOutcome":
+    def take(self, index) -> BatchOutcome:
         """The outcomes at ``index`` (an integer array or a slice)."""
         return BatchOutcome(*(getattr(self, f)[index] for f in BatchOutcome.__dataclass_fields__))
 
-    def placed(self, index, n: int) -> "BatchOutcome":
+    def placed(self, index, n: int) -> BatchOutcome:
         """These outcomes at rows ``index`` of ``n`` (NaN and status 1 elsewhere)."""
         fields = {}
         for name in BatchOutcome.__dataclass_fields__:
@@ -182,7 +194,7 @@ class BatchOutcome:
         return BatchOutcome(**fields)
 
     @staticmethod
-    def concatenate(parts) -> "BatchOutcome":
+    def concatenate(parts) -> BatchOutcome:
         parts = list(parts)
         return BatchOutcome(*(np.concatenate([getattr(p, f) for p in parts]) for f in BatchOutcome.__dataclass_fields__))
 
@@ -316,7 +328,7 @@ def _fly_kernel(y0, params, tables, nodes, alpha_grid, sigma_grid, area, length,
                 break
             error = math.sqrt(total / 13.0)
             if error > 1.0:  # rejected: shrink and retry
-                h *= max(0.2, 0.9 * error ** -0.2)
+                h *= max(0.2, 0.9 * error**-0.2)
                 continue
             z0, z1, d0, d1 = y[2], y_new[2], k[0, 2], k[6, 2]
             if d0 < 0.0 and d1 >= 0.0:  # the apex inside this step
@@ -335,7 +347,7 @@ def _fly_kernel(y0, params, tables, nodes, alpha_grid, sigma_grid, area, length,
             t += h
             y[:] = y_new
             k[0, :] = k[6]
-            h *= 10.0 if error == 0.0 else min(10.0, 0.9 * error ** -0.2)
+            h *= 10.0 if error == 0.0 else min(10.0, 0.9 * error**-0.2)
         if out[kick, 5] != 0.0:
             out[kick, 1] = np.nan
             out[kick, 2] = np.nan
@@ -345,8 +357,21 @@ def ensure_compiled() -> None:
     """Compile the kernel (or load it from numba's cache) without flying anything."""
     grid = np.zeros((1, 2, 2, 4))
     axis = np.array([0.0, 90.0])
-    _fly_kernel(np.zeros((0, 13)), np.zeros((0, 8)), np.zeros(0, dtype=np.int64), grid, axis, np.array([0.0, 360.0]),
-                1.0, 1.0, 1e-7, 1e-7, FIRST_STEP_S, 1.0, np.zeros((0, 6)))
+    _fly_kernel(
+        np.zeros((0, 13)),
+        np.zeros((0, 8)),
+        np.zeros(0, dtype=np.int64),
+        grid,
+        axis,
+        np.array([0.0, 360.0]),
+        1.0,
+        1.0,
+        1e-7,
+        1e-7,
+        FIRST_STEP_S,
+        1.0,
+        np.zeros((0, 6)),
+    )
 
 
 def fly_batch(
@@ -382,8 +407,14 @@ def fly_batch(
     params = np.ascontiguousarray(
         np.column_stack(
             [
-                kicks.mass_kg, kicks.inertia_longitudinal_kg_m2, kicks.inertia_transverse_kg_m2,
-                kicks.density_kg_m3, kicks.gravity_mps2, kicks.wind_x_mps, kicks.wind_y_mps, kicks.wind_z_mps,
+                kicks.mass_kg,
+                kicks.inertia_longitudinal_kg_m2,
+                kicks.inertia_transverse_kg_m2,
+                kicks.density_kg_m3,
+                kicks.gravity_mps2,
+                kicks.wind_x_mps,
+                kicks.wind_y_mps,
+                kicks.wind_z_mps,
             ]
         ),
         dtype=float,
@@ -391,7 +422,18 @@ def fly_batch(
     y0 = np.ascontiguousarray(initial_states(kicks).T)
     out = np.empty((n, 6))
     _fly_kernel(
-        y0, params, tables, np.ascontiguousarray(grid.nodes), grid.alpha_deg, grid.sigma_deg,
-        grid.reference_area_m2, grid.reference_length_m, float(rtol), float(atol), FIRST_STEP_S, float(max_time_s), out,
+        y0,
+        params,
+        tables,
+        np.ascontiguousarray(grid.nodes),
+        grid.alpha_deg,
+        grid.sigma_deg,
+        grid.reference_area_m2,
+        grid.reference_length_m,
+        float(rtol),
+        float(atol),
+        FIRST_STEP_S,
+        float(max_time_s),
+        out,
     )
     return BatchOutcome(out[:, 0], out[:, 1], out[:, 2], out[:, 3], out[:, 4], out[:, 5].astype(np.int8))

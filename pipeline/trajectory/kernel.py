@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 RAD = math.pi / 180.0
@@ -20,6 +19,7 @@ QUATERNION_NORM_GAIN = 1.0
 
 # Ball and air parameters of one kick: the (8,) rows handed to the kernel.
 MASS, I_L, I_T, RHO, G, WX, WY, WZ = range(8)
+
 
 @njit(cache=True)
 def _interval(grid, x):
@@ -134,5 +134,3 @@ def rhs(y, out, p, nodes, table, alpha_grid, sigma_grid, area, length, aero):
     out[10] = 0.5 * (pr * c0 - qr * c3 + rr * c2) + corr * c1
     out[11] = 0.5 * (pr * c3 + qr * c0 - rr * c1) + corr * c2
     out[12] = 0.5 * (-pr * c2 + qr * c1 + rr * c0) + corr * c3
-
-

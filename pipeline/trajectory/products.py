@@ -8,8 +8,8 @@ import numpy as np
 import xarray as xr
 
 from ..config import KickConfig
-from .batch import fly_kicks, spin_sweep_arrays
 from .aerodynamics import CoefficientLookup
+from .batch import fly_kicks, spin_sweep_arrays
 from .integrator import STATUS_MEANINGS, BatchOutcome, KickArrays, kick_arrays
 
 #: Status of a ``--kicks`` row whose values were refused (never flown).
@@ -131,7 +131,7 @@ def spin_sweep(kick: KickConfig, grid: CoefficientLookup, *, workers=None, sched
     ]
 
     def field(values, half):
-        return np.asarray(values, dtype=float)[half * one.n:(half + 1) * one.n].reshape(shape)
+        return np.asarray(values, dtype=float)[half * one.n : (half + 1) * one.n].reshape(shape)
 
     lateral = outcome.landing_y_m - both.y_m
     ds = xr.Dataset(

@@ -174,9 +174,7 @@ def to_balance_counts(rig: BalanceRig, loads_ball_tunnel, time_s, rng, fs):
     n = counts.shape[0]
     t = np.arange(n) / fs
     phase = rng.uniform(0, 2 * np.pi, 6)
-    counts = counts + rig.mains_amplitude_counts * rng.uniform(0.5, 1.0, 6) * np.sin(
-        2 * np.pi * 50.0 * t[:, None] + phase
-    )
+    counts = counts + rig.mains_amplitude_counts * rng.uniform(0.5, 1.0, 6) * np.sin(2 * np.pi * 50.0 * t[:, None] + phase)
     counts = counts + 0.3 * rig.mains_amplitude_counts * np.sin(2 * np.pi * 150.0 * t[:, None] + 2 * phase)
     counts = counts + rng.normal(0.0, rig.electrical_noise_counts, counts.shape)
     spikes = rng.random(counts.shape) < rig.spike_probability

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, replace
-from datetime import datetime, timedelta, timezone
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 import numpy as np
@@ -13,13 +13,13 @@ from ..config import BALANCE_LOG_FORMAT, CAMPAIGN_FORMAT, BalanceCalibration, ca
 from ..io.loadings import LOAD_COLUMNS as LOADING_LOAD_COLUMNS
 from ..io.raw_writers import write_balance_log, write_csv, write_npz, write_tiff16, write_toml
 from .balance import BalanceRig, loading_schedule, make_rig, synthesize_record
-
-CHANNELS = ("B1", "B2", "B3", "B4", "B5", "B6")
-LOAD_NAMES = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 from .psp import PspDemoSettings, marker_positions, paint_calibration_rows, render_condition
 from .reference_model import DIAMETER_M, LENGTH_M, REFERENCE_AREA_M2, REFERENCE_LENGTH_M
 
-SESSION_START = datetime(2026, 12, 1, 9, 0, 0, tzinfo=timezone.utc)
+CHANNELS = ("B1", "B2", "B3", "B4", "B5", "B6")
+LOAD_NAMES = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+
+SESSION_START = datetime(2026, 12, 1, 9, 0, 0, tzinfo=UTC)
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,7 @@ def rig_calibration(rig: BalanceRig) -> BalanceCalibration:
         max_iterations=50,
         tolerance=1e-9,
         model_centre_m=rig.model_centre_m,
-        misalignment_deg=tuple(rig.misalignment_deg),
+        misalignment_deg=(float(rig.misalignment_deg[0]), float(rig.misalignment_deg[1]), float(rig.misalignment_deg[2])),
         form="forward",
         c1=rig.c1,
         c2=rig.c2,
@@ -166,9 +166,7 @@ def write_balance_campaign(raw_dir, settings: BalanceDemoSettings = BalanceDemoS
     iterator = plan if progress is None else progress(plan, desc="virtual tunnel: balance", unit="run")
     for k, (run_id, kind, start, n, alpha, sigma, wind_off) in enumerate(iterator):
         rng = np.random.default_rng([settings.seed, 1, k])
-        counts, q_pa = synthesize_record(
-            rig, kind, alpha, sigma, start, n, rng, fs=fs, q_nominal_pa=q_nominal, rho_kg_m3=rho
-        )
+        counts, q_pa = synthesize_record(rig, kind, alpha, sigma, start, n, rng, fs=fs, q_nominal_pa=q_nominal, rho_kg_m3=rho)
         stamp = SESSION_START + timedelta(seconds=start)
         attrs = _attrs(run_id, kind, stamp, settings, rig, alpha, sigma, wind_off, rng)
         write_balance_log(runs_dir / f"{run_id}.h5", counts, q_pa, attrs)
@@ -209,6 +207,20 @@ def write_psp_campaign(raw_dir, settings: PspDemoSettings = PspDemoSettings(), *
             tvec_on=rendered["pose_on"][1],
         )
     return [c.id for c in settings.conditions]
+
+
+#: A small, complete balance campaign that is written in a few seconds: four angles of
+#: attack of the paper's Fig. 2, sigma every 30 deg, 8-s wind-on records (the tests and
+#: the documentation's examples).
+QUICK_BALANCE = BalanceDemoSettings(
+    alpha_deg=(0.0, 30.0, 60.0, 90.0),
+    sigma_deg=tuple(float(s) for s in range(0, 360, 30)),
+    wind_on_s=8.0,
+    wind_off_s=3.0,
+    no_load_s=3.0,
+    settle_s=10.0,
+    seed=20261214,
+)
 
 
 def write_demo_campaign(

@@ -19,9 +19,11 @@ from .reference_model import DIAMETER_M, LENGTH_M, PAINT_P_REF_PA, PAINT_T_REF_K
 
 MODEL_SCALE = 0.30
 SEMI_AXES_M = np.array([LENGTH_M / 2, DIAMETER_M / 2, DIAMETER_M / 2]) * MODEL_SCALE
-CAMERA = {"width_px": 640, "height_px": 512, "fx_px": 1400.0, "fy_px": 1400.0, "cx_px": 320.0, "cy_px": 256.0}
+CAMERA: dict[str, float] = {"width_px": 640, "height_px": 512, "fx_px": 1400.0, "fy_px": 1400.0, "cx_px": 320.0, "cy_px": 256.0}
 #: Camera centre relative to the model centre, tunnel axes [m]: upstream, to the right, a little above.
-CAMERA_POSITION_T = 0.36 * np.array([-np.cos(np.radians(50)), np.sin(np.radians(50)), -0.15]) / np.linalg.norm([np.cos(np.radians(50)), np.sin(np.radians(50)), 0.15])
+CAMERA_POSITION_T = (
+    0.36 * np.array([-np.cos(np.radians(50)), np.sin(np.radians(50)), -0.15]) / np.linalg.norm([np.cos(np.radians(50)), np.sin(np.radians(50)), 0.15])
+)
 MARKER_RADIUS_M = 0.0011
 CLAY_CENTRE_BETA_DEG, CLAY_X_M = 135.0, 0.006
 CLAY_HALF_AXES_M = (0.0045, 0.0028)  # along x_b, around the girth
@@ -108,7 +110,7 @@ def camera_matrix():
 
 def render_surface(r_bc, t_c):
     """Ray-cast every pixel: body points (h, w, 3) (NaN off the model) and the view cosine."""
-    h, w = CAMERA["height_px"], CAMERA["width_px"]
+    h, w = int(CAMERA["height_px"]), int(CAMERA["width_px"])
     v, u = np.mgrid[0:h, 0:w].astype(float)
     k_inv = np.linalg.inv(camera_matrix())
     rays = np.stack([u, v, np.ones_like(u)], axis=-1) @ k_inv.T
@@ -164,9 +166,7 @@ def paint_and_reflectance(points_b, markers_b):
     pattern = pattern * (1.0 - 0.08 * np.exp(-((seam_distance / 1.5) ** 2)))
     distance, _ = cKDTree(markers_b).query(points_b.reshape(-1, 3), distance_upper_bound=2 * MARKER_RADIUS_M)
     black = (distance < MARKER_RADIUS_M).reshape(x.shape)
-    clay = ((x - CLAY_X_M) / CLAY_HALF_AXES_M[0]) ** 2 + (
-        np.radians(_wrap180(beta - CLAY_CENTRE_BETA_DEG)) * SEMI_AXES_M[1] / CLAY_HALF_AXES_M[1]
-    ) ** 2 < 1.0
+    clay = ((x - CLAY_X_M) / CLAY_HALF_AXES_M[0]) ** 2 + (np.radians(_wrap180(beta - CLAY_CENTRE_BETA_DEG)) * SEMI_AXES_M[1] / CLAY_HALF_AXES_M[1]) ** 2 < 1.0
     return pattern, black | clay
 
 
@@ -245,7 +245,7 @@ def render_condition(cond: PspCondition, settings: PspDemoSettings, markers_b, r
         wind-off frame (NaN off the model), ``meta`` (the meta.toml mapping), ``pose_off``,
         ``pose_on`` (true (R, t)).
     """
-    h, w = CAMERA["height_px"], CAMERA["width_px"]
+    h, w = int(CAMERA["height_px"]), int(CAMERA["width_px"])
     rho = settings.p_static_pa / (287.05 * 293.0)
     q_pa = 0.5 * rho * settings.speed_mps**2
     t_off = settings.t_wind_off_k
@@ -271,12 +271,10 @@ def render_condition(cond: PspCondition, settings: PspDemoSettings, markers_b, r
 
     off_signal, pts_off, view_off = exposure(r_off, t_vec_off, lambda p: np.full(p.shape[:-1], settings.p_wind_off_pa), t_off, 1.0)
     cp_truth, _ = _pressure_field(pts_off, cond, settings, q_pa)
-    on_signal, _, _ = exposure(
-        r_on, t_vec_on, lambda p: _pressure_field(p, cond, settings, q_pa)[1], t_on, 1.0 + settings.light_drift
-    )
+    on_signal, _, _ = exposure(r_on, t_vec_on, lambda p: _pressure_field(p, cond, settings, q_pa)[1], t_on, 1.0 + settings.light_drift)
     # Pressure taps: body-fixed ports where the model is seen squarely, away from markers.
     candidates = np.argwhere(np.isfinite(pts_off[..., 0]) & (view_off > 0.55))
-    taps = []
+    taps: list[tuple[float, float, float]] = []
     for _ in range(400):
         if len(taps) >= settings.taps or candidates.size == 0:
             break

@@ -38,8 +38,14 @@ def _schedule(noise_mvv, seed=20261215, never_combined=NEVER_COMBINED):
 
 def _calibration(**matrices):
     return BalanceCalibration(
-        channels=tuple(f"B{k}" for k in range(1, 7)), loads=("Fx", "Fy", "Fz", "Mx", "My", "Mz"), capacity=CAPACITY,
-        max_iterations=50, tolerance=1e-12, model_centre_m=np.zeros(3), misalignment_deg=(0.0, 0.0, 0.0), **matrices,
+        channels=tuple(f"B{k}" for k in range(1, 7)),
+        loads=("Fx", "Fy", "Fz", "Mx", "My", "Mz"),
+        capacity=CAPACITY,
+        max_iterations=50,
+        tolerance=1e-12,
+        model_centre_m=np.zeros(3),
+        misalignment_deg=(0.0, 0.0, 0.0),
+        **matrices,
     )
 
 

@@ -46,7 +46,7 @@ def test_parameter_modes_rebuild_each_bridge_covariance():
     modes = parameter_modes(covs)
     full = modes @ modes.T
     for k, cov in enumerate(covs):
-        block = full[k * 27:(k + 1) * 27, k * 27:(k + 1) * 27]
+        block = full[k * 27 : (k + 1) * 27, k * 27 : (k + 1) * 27]
         np.testing.assert_allclose(block, cov, atol=1e-9 * np.abs(cov).max())
     assert np.allclose(full[:27, 27:], 0.0)
 

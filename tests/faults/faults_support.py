@@ -52,17 +52,11 @@ def tree_hash(folder: Path) -> str:
     return digest.hexdigest()
 
 
-
-
-
 def tiny_kick_text() -> str:
     """The paper's kick with a 2 x 2 sweep (the default sweep is 264 flights) and a small
     dispersion (200 samples, 10 a spin rate)."""
     text = KICK.read_text().replace("spin_study_samples = 100", "spin_study_samples = 10").replace("samples = 2000", "samples = 200")
     return text + "\n[sweep]\nspins_rev_s = [0.25, 2.0]\nrolls_deg = [0.0, 90.0]\n"
-
-
-
 
 
 @dataclass
@@ -80,9 +74,6 @@ class Workspace:
 
     def condition(self, name: str = "a90_s60") -> Path:
         return self.raw / "psp" / "conditions" / name
-
-
-
 
 
 @dataclass

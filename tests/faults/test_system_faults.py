@@ -215,8 +215,14 @@ def test_a_run_killed_mid_write_is_recovered(workspace, capfd):
         path.write_bytes(b"half a product")
     before = tree_hash(ws.raw)
     outcome = run_cli(["psp", "--raw", ws.raw, "--out", ws.out], capfd)
-    record("killed-mid-write", "`psp` killed (SIGKILL) while writing, then run again", "psp", outcome, ws,
-           note="(the re-run removes the dead run's temporary files, keeps a live run's)")
+    record(
+        "killed-mid-write",
+        "`psp` killed (SIGKILL) while writing, then run again",
+        "psp",
+        outcome,
+        ws,
+        note="(the re-run removes the dead run's temporary files, keeps a live run's)",
+    )
     assert outcome.status == 0, outcome.stderr
     assert tree_hash(ws.raw) == before
     assert not stale.exists()
@@ -237,8 +243,7 @@ def test_two_runs_on_one_output_folder(workspace, capfd):
         time.sleep(0.01)
     assert first.poll() is None, "the first run ended before the second could start"
     second = run_cli(["all", "--raw", ws.raw, "--out", ws.out, "--kick", ws.kick], capfd)
-    record("two-runs-at-once", "a second `all` on the same output while the first runs", "all", second, ws,
-           note="(the first run finishes normally)")
+    record("two-runs-at-once", "a second `all` on the same output while the first runs", "all", second, ws, note="(the first run finishes normally)")
     out, err = first.communicate(timeout=300)
     assert second.status == 2
     assert len(second.lines) == 1 and f"pid {first.pid}" in second.lines[0] and str(ws.out) in second.lines[0]

@@ -22,7 +22,9 @@ from pipeline.virtual_tunnel import DEMO_CONDITIONS, BalanceDemoSettings, PspDem
 
 pytestmark = pytest.mark.slow
 
-TINY = BalanceDemoSettings(alpha_deg=(0.0, 45.0, 90.0), sigma_deg=(0.0, 90.0, 180.0, 270.0), wind_on_s=3.0, wind_off_s=2.0, no_load_s=2.0, settle_s=5.0, seed=20261216)
+TINY = BalanceDemoSettings(
+    alpha_deg=(0.0, 45.0, 90.0), sigma_deg=(0.0, 90.0, 180.0, 270.0), wind_on_s=3.0, wind_off_s=2.0, no_load_s=2.0, settle_s=5.0, seed=20261216
+)
 ATTRIBUTES = ("run_id", "kind", "alpha_deg", "sigma_deg", "start_utc", "wind_off_run", "p_atm_pa", "t_air_k", "speed_nominal_mps")
 #: The A/D rail in volts: +32767 counts of a 16-bit, +-10 V converter.
 RAIL_V = 32767 * 10.0 / 32768
@@ -88,9 +90,24 @@ def export_lvm(raw: Path, folder: Path):
     names = [f"B{k + 1}" for k in range(6)] + ["q_pa"]
     for path, attrs, volts, q in _logs(raw):
         dt = 1.0 / float(attrs["sample_rate_hz"])
-        header = ["LabVIEW Measurement\t", "Writer_Version\t2", "Reader_Version\t2", "Separator\tTab", "Decimal_Separator\t.", "Multi_Headings\tNo", "X_Columns\tOne"]
+        header = [
+            "LabVIEW Measurement\t",
+            "Writer_Version\t2",
+            "Reader_Version\t2",
+            "Separator\tTab",
+            "Decimal_Separator\t.",
+            "Multi_Headings\tNo",
+            "X_Columns\tOne",
+        ]
         header += [f"{k}\t{_text_value(v)}" for k, v in _properties(attrs).items()]
-        header += ["***End_of_Header***", "\t", f"Channels\t{len(names)}\t", "Samples\t" + "\t".join([str(len(q))] * len(names)), "Delta_X\t" + "\t".join([repr(dt)] * len(names)), "***End_of_Header***"]
+        header += [
+            "***End_of_Header***",
+            "\t",
+            f"Channels\t{len(names)}\t",
+            "Samples\t" + "\t".join([str(len(q))] * len(names)),
+            "Delta_X\t" + "\t".join([repr(dt)] * len(names)),
+            "***End_of_Header***",
+        ]
         header.append("X_Value\t" + "\t".join(names) + "\tComment")
         table = np.column_stack([np.arange(len(q)) * dt, volts, q])
         rows = ["\t".join(repr(float(v)) for v in row) for row in table]
@@ -173,12 +190,21 @@ def test_bad_source_files_are_refused_one_line_each(campaign, tmp_path, capsys):
     with TdmsWriter(files[0]) as writer:
         writer.write_segment([RootObject({"run_id": "0001"}), *[ChannelObject("Balance", f"B{k + 1}", np.zeros(100)) for k in range(5)]])
     with TdmsWriter(files[1]) as writer:
-        writer.write_segment([RootObject({"run_id": "0002", "kind": "wind_off", "start_utc": "2026-12-01T09:00:00Z"}),
-                              *[ChannelObject("Balance", f"B{k + 1}", np.zeros(100 + k), properties={"wf_increment": 0.001}) for k in range(6)],
-                              ChannelObject("Tunnel", "q_pa", np.zeros(100))])
+        writer.write_segment(
+            [
+                RootObject({"run_id": "0002", "kind": "wind_off", "start_utc": "2026-12-01T09:00:00Z"}),
+                *[ChannelObject("Balance", f"B{k + 1}", np.zeros(100 + k), properties={"wf_increment": 0.001}) for k in range(6)],
+                ChannelObject("Tunnel", "q_pa", np.zeros(100)),
+            ]
+        )
     with TdmsWriter(files[2]) as writer:
-        writer.write_segment([RootObject({"kind": "wind_off"}), *[ChannelObject("Balance", f"B{k + 1}", np.zeros(200), properties={"wf_increment": 0.001}) for k in range(6)],
-                              ChannelObject("Tunnel", "q_pa", np.zeros(200))])
+        writer.write_segment(
+            [
+                RootObject({"kind": "wind_off"}),
+                *[ChannelObject("Balance", f"B{k + 1}", np.zeros(200), properties={"wf_increment": 0.001}) for k in range(6)],
+                ChannelObject("Tunnel", "q_pa", np.zeros(200)),
+            ]
+        )
     files[3].write_bytes(b"TDSm garbage, not a TDMS file at all" * 10)
     mapping = tmp_path / "map.toml"
     mapping.write_text(_map("tdms", EXPORTS["tdms"][1], EXPORTS["tdms"][2]))
@@ -257,8 +283,14 @@ def test_check_names_every_problem_in_one_run(campaign, tmp_path, capsys):
     captured = capsys.readouterr()
     err = captured.err
     assert "Traceback" not in err
-    for expected in ("0003.h5: not a readable HDF5", "0005.h5: 1 clipped samples", "0007.h5: sample_rate_hz 500", "0009.h5: its wind-off run '0008' is not in the campaign",
-                     "no no_load acquisition after the last wind-on run", "loadings.csv: row 5"):
+    for expected in (
+        "0003.h5: not a readable HDF5",
+        "0005.h5: 1 clipped samples",
+        "0007.h5: sample_rate_hz 500",
+        "0009.h5: its wind-off run '0008' is not in the campaign",
+        "no no_load acquisition after the last wind-on run",
+        "loadings.csv: row 5",
+    ):
         assert expected in err, (expected, err)
     assert len(err.strip().splitlines()) == 6
     assert "balance: 24 logs" in captured.out and "check: 6 problem(s)" in captured.out

@@ -17,15 +17,25 @@ pytestmark = pytest.mark.slow
 KICK = Path(__file__).resolve().parents[2] / "kicks" / "paper-fig10.toml"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMIUM_FLAGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--enable-logging=stderr", "--v=0", "--virtual-time-budget=8000",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--enable-logging=stderr",
+    "--v=0",
+    "--virtual-time-budget=8000",
 ]
 
 
 def _statuses(out):
     lines = out.splitlines()
-    return {m.group(1): m.group(2).strip() for m in (re.match(r"\s+(tables|psp|trajectory|dispersion|qa)\s+(\S+(?: \(unchanged\))?)", line) for line in lines) if m}
+    return {
+        m.group(1): m.group(2).strip() for m in (re.match(r"\s+(tables|psp|trajectory|dispersion|qa)\s+(\S+(?: \(unchanged\))?)", line) for line in lines) if m
+    }
 
 
 @pytest.fixture(scope="module")
@@ -72,7 +82,9 @@ def test_report_loads_in_a_real_browser(campaign_run, small_full_campaign):
     with tempfile.TemporaryDirectory() as profile:
         run = subprocess.run(
             [CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "--dump-dom", page.as_uri()],
-            capture_output=True, text=True, timeout=120,
+            capture_output=True,
+            text=True,
+            timeout=120,
         )
     body = re.search(r"<body[^>]*>", run.stdout)
     assert body, run.stderr[-2000:]
@@ -87,7 +99,9 @@ def test_report_loads_in_a_real_browser(campaign_run, small_full_campaign):
     with tempfile.TemporaryDirectory() as profile:
         subprocess.run(
             [CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "--window-size=1300,2400", f"--screenshot={shot}", page.as_uri()],
-            capture_output=True, text=True, timeout=120,
+            capture_output=True,
+            text=True,
+            timeout=120,
         )
     assert shot.stat().st_size > 50_000
 
@@ -97,7 +111,15 @@ def test_info_prints_provenance(campaign_run, small_full_campaign, capsys, tmp_p
     if not (out / "trajectory" / "paper-fig10.json").exists():
         main(["all", "--raw", str(small_full_campaign), "--out", str(out), "--kick", str(kick)])
     capsys.readouterr()
-    for product in ("tables/coefficients.nc", "balance/runs.nc", "psp/a90_s60.nc", "trajectory/paper-fig10.json", "trajectory/paper-fig10.nc", "qa/balance_cy_vs_sigma.png", "qa/psp_taps.png"):
+    for product in (
+        "tables/coefficients.nc",
+        "balance/runs.nc",
+        "psp/a90_s60.nc",
+        "trajectory/paper-fig10.json",
+        "trajectory/paper-fig10.nc",
+        "qa/balance_cy_vs_sigma.png",
+        "qa/psp_taps.png",
+    ):
         assert main(["info", str(out / product)]) == 0, product
         text = capsys.readouterr().out
         assert "software_version: " in text and "inputs_combined_sha256" in text and "parameters" in text, product

@@ -94,8 +94,19 @@ def test_dispersion_command_products_and_seed(table, tmp_path, capfd):
         assert main(["dispersion", "--tables", str(table[0]), "--kick", str(kick_path), "--out", str(out)]) == 0
         runs.append(out)
     doc = json.loads((runs[0] / "trajectory" / "paper-fig10_dispersion.json").read_text())
-    for key in ("name", "samples", "landing_mean_m", "landing_std_m", "landing_cov_m2", "ellipse95_m", "hang_time_mean_s", "hang_time_std_s",
-                "max_height_mean_m", "max_height_std_m", "landing_variance_share"):
+    for key in (
+        "name",
+        "samples",
+        "landing_mean_m",
+        "landing_std_m",
+        "landing_cov_m2",
+        "ellipse95_m",
+        "hang_time_mean_s",
+        "hang_time_std_s",
+        "max_height_mean_m",
+        "max_height_std_m",
+        "landing_variance_share",
+    ):
         assert key in doc, key
     assert doc["samples"] == 300 and set(doc["ellipse95_m"]) == {"semi_major", "semi_minor", "angle_deg"}
     # The small campaign's calibration is fitted: its common error is drawn and flown alone.
