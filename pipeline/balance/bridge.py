@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d
 
 
 def counts_to_mvv(counts, *, adc_bits, adc_range_v, gain, excitation_v):
@@ -69,6 +68,8 @@ def replace_spikes(signal, *, threshold=8.0, window=5, floor=1.0):
     cleaned : (n, k) ndarray of float
     spike_mask : (n, k) ndarray of bool
     """
+    from scipy.ndimage import maximum_filter1d  # here: the commands that never despike skip its import
+
     x = np.asarray(signal, dtype=float)
     if x.ndim == 1:
         x = x[:, None]

@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
-from scipy.integrate import solve_ivp
 
 from ..config import KickConfig
 from ..errors import PipelineError
@@ -103,6 +102,8 @@ def simulate_flight(kick: KickConfig, lookup: CoefficientLookup, *, dense: bool 
     FlightError
         The ball does not land within ``simulation.max_time_s`` or the integrator fails.
     """
+    from scipy.integrate import solve_ivp  # here: batches (--kicks, dispersion) never import it
+
     sim = kick.simulation
     rhs = make_rhs(kick, lookup)
     y0 = initial_state(kick)

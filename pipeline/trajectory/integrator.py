@@ -40,10 +40,12 @@ STATUS_MEANINGS = {
     NOT_FINITE: "the integration produced a non-finite state",
 }
 
-#: Default tolerance of the batch step control (relative and absolute, as solve_ivp's):
-#: hang times within 1e-4 s and landing points within 3 mm of an rtol 1e-11 reference
-#: (tests/trajectory/test_integrator.py).
-DEFAULT_TOLERANCE = 1e-7
+#: Default tolerance of the batch step control (relative and absolute, as solve_ivp's).
+#: On 80 varied kicks (spin 0.1-5 rev/s, cross winds) on the demo table the largest errors
+#: against an rtol 1e-11 reference were 2.3e-5 s in hang time and 0.55 mm in landing point;
+#: at 1e-7 one kick missed 1e-4 s (the table's grid lines make the error erratic), for 6 %
+#: fewer evaluations. tests/trajectory/test_integrator.py checks a sample.
+DEFAULT_TOLERANCE = 5e-8
 #: The first step tried; the control adapts it at once. [s]
 FIRST_STEP_S = 0.01
 
@@ -215,7 +217,7 @@ _B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
 _E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _hermite(y0, y1, d0, d1, h, s):
     """Cubic Hermite value at ``s`` in [0, 1] of a step of length ``h``."""
     s2 = s * s
@@ -223,20 +225,20 @@ def _hermite(y0, y1, d0, d1, h, s):
     return (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * h * d0 + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * h * d1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _hermite_slope(y0, y1, d0, d1, h, s):
     """``d/ds`` of :func:`_hermite`."""
     s2 = s * s
     return (6 * s2 - 6 * s) * y0 + (3 * s2 - 4 * s + 1) * h * d0 + (-6 * s2 + 6 * s) * y1 + (3 * s2 - 2 * s) * h * d1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _hermite_curvature(y0, y1, d0, d1, h, s):
     """``d2/ds2`` of :func:`_hermite`."""
     return (12 * s - 6) * y0 + (6 * s - 4) * h * d0 + (-12 * s + 6) * y1 + (6 * s - 2) * h * d1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _root_in_step(y0, y1, d0, d1, h, slope):
     """``s`` in [0, 1] where the Hermite cubic (``slope``: its derivative) is zero.
 
@@ -267,7 +269,7 @@ def _root_in_step(y0, y1, d0, d1, h, slope):
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _fly_kernel(y0, params, tables, nodes, alpha_grid, sigma_grid, area, length, rtol, atol, first_step, max_time, out):
     """Integrate every kick (rows of ``y0``) with Dormand-Prince 5(4) and step control.
 

@@ -21,8 +21,8 @@ QUATERNION_NORM_GAIN = 1.0
 MASS, I_L, I_T, RHO, G, WX, WY, WZ = range(8)
 
 
-@njit(cache=True)
-def _interval(grid, x):
+@njit(cache=True, error_model="numpy")
+def interval(grid, x):
     """``i`` with ``grid[i] <= x < grid[i + 1]``, clipped to ``[0, len(grid) - 2]``."""
     lo, hi = 0, grid.shape[0] - 2
     if x <= grid[0]:
@@ -36,9 +36,9 @@ def _interval(grid, x):
     return lo
 
 
-@njit(cache=True)
-def coefficients(nodes, table, alpha_grid, sigma_grid, alpha_deg, sigma_deg, out):
-    """Bilinear ``CD, CL, CY, CM`` into ``out`` (as :class:`CoefficientLookup`)."""
+@njit(cache=True, error_model="numpy")
+def coefficients(nodes, table, alpha_grid, sigma_grid, alpha_deg, sigma_deg, out, first=0):
+    """Bilinear ``CD, CL, CY, CM`` into ``out[first:first + 4]`` (as :class:`CoefficientLookup`)."""
     sign = 1.0
     a, s = alpha_deg, sigma_deg
     if a > 90.0:  # the half-turn symmetry of conventions.md
@@ -46,10 +46,10 @@ def coefficients(nodes, table, alpha_grid, sigma_grid, alpha_deg, sigma_deg, out
     s = s % 360.0
     if s < sigma_grid[0]:
         s += 360.0
-    i = _interval(alpha_grid, a)
+    i = interval(alpha_grid, a)
     ta = (a - alpha_grid[i]) / (alpha_grid[i + 1] - alpha_grid[i])
     ta = min(max(ta, 0.0), 1.0)
-    j = _interval(sigma_grid, s)
+    j = interval(sigma_grid, s)
     ts = (s - sigma_grid[j]) / (sigma_grid[j + 1] - sigma_grid[j])
     w00 = (1.0 - ta) * (1.0 - ts)
     w01 = (1.0 - ta) * ts
@@ -57,25 +57,26 @@ def coefficients(nodes, table, alpha_grid, sigma_grid, alpha_deg, sigma_deg, out
     w11 = ta * ts
     for c in range(4):
         value = w00 * nodes[table, i, j, c] + w01 * nodes[table, i, j + 1, c] + w10 * nodes[table, i + 1, j, c] + w11 * nodes[table, i + 1, j + 1, c]
-        out[c] = value if c == 0 else sign * value
+        out[first + c] = value if c == 0 else sign * value
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def aero_loads(ur, vr, wr, rho, nodes, table, alpha_grid, sigma_grid, area, length, out):
     """Eq. 12 and Eq. 13 (``L = N = 0``) in body axes for a velocity relative to the air.
 
     ``out`` (12,) receives ``X_a, Y_a, Z_a, L_a, M_a, N_a`` [N, N m], ``alpha, sigma``
     [deg] and ``CD, CL, CY, CM``.
     """
-    for m in range(12):
-        out[m] = 0.0
     speed = math.sqrt(ur * ur + vr * vr + wr * wr)
+    out[3] = 0.0
     if speed < 1e-9:
+        for m in range(12):
+            out[m] = 0.0
         return
     vc = math.sqrt(vr * vr + wr * wr)
     alpha = math.atan2(vc, ur) / RAD
     sigma = math.atan2(vr, wr) / RAD % 360.0
-    coefficients(nodes, table, alpha_grid, sigma_grid, alpha, sigma, out[8:12])
+    coefficients(nodes, table, alpha_grid, sigma_grid, alpha, sigma, out, 8)
     qs = 0.5 * rho * speed * speed * area
     drag, lift, side = out[8] * qs, out[9] * qs, out[10] * qs
     moment = out[11] * qs * length
@@ -88,11 +89,13 @@ def aero_loads(ur, vr, wr, rho, nodes, table, alpha_grid, sigma_grid, area, leng
     else:  # along the axis: lift, side-force and moment axes are undefined (and nil by symmetry)
         out[1] = -drag * vr / speed
         out[2] = -drag * wr / speed
+        out[4] = 0.0
+        out[5] = 0.0
     out[6] = alpha
     out[7] = sigma
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs(y, out, p, nodes, table, alpha_grid, sigma_grid, area, length, aero):
     """Eqs. 1, 4-9, 12-17 for one ball into ``out`` (13,); ``p`` the (8,) ball and air
     parameters (``MASS ... WZ``), ``aero`` a (12,) scratch array."""
