@@ -52,22 +52,6 @@ def _condition_inputs(meta, shape):
 
 
 @dataclass(frozen=True)
-class ConditionJob:
-    """A condition folder and the campaign's shared PSP inputs."""
-
-    folder: Path
-    raw_dir: Path
-    shape: tuple[int, int]
-    camera_matrix: np.ndarray
-    distortion: np.ndarray
-    markers: object
-    semi_axes_m: np.ndarray
-    calibration: PaintCalibration
-    parameters: PspParameters
-    shared_inputs: tuple[Path, ...]
-
-
-@dataclass(frozen=True)
 class ConditionOutcome:
     """The condition's product Dataset, or the one line saying why there is none."""
 
@@ -93,18 +77,15 @@ class PspCampaign:
 
     def job(self, folder) -> ConditionJob:
         """The job of one condition folder."""
-        return ConditionJob(
-            Path(folder),
-            self.raw_dir,
-            self.shape,
-            self.camera_matrix,
-            self.distortion,
-            self.markers,
-            self.semi_axes_m,
-            self.calibration,
-            self.parameters,
-            self.shared_inputs,
-        )
+        return ConditionJob(Path(folder), self)
+
+
+@dataclass(frozen=True)
+class ConditionJob:
+    """A condition folder and what the campaign's conditions share."""
+
+    folder: Path
+    campaign: PspCampaign
 
 
 def prepare_psp_campaign(raw_dir, parameters: PspParameters = PspParameters()) -> PspCampaign:
@@ -154,10 +135,11 @@ def prepare_psp_campaign(raw_dir, parameters: PspParameters = PspParameters()) -
 
 def reduce_condition_job(job: ConditionJob) -> ConditionOutcome:
     """Read, reduce and describe one condition; a bad condition gives its one line."""
+    shared = job.campaign
     try:
         meta = read_condition_meta(job.folder)
-        inputs = _condition_inputs(meta, job.shape)
-        result = reduce_condition(inputs, job.camera_matrix, job.distortion, job.markers, job.semi_axes_m, job.calibration, job.parameters)
+        inputs = _condition_inputs(meta, shared.shape)
+        result = reduce_condition(inputs, shared.camera_matrix, shared.distortion, shared.markers, shared.semi_axes_m, shared.calibration, shared.parameters)
     except (RawDataError, ConditionError) as exc:
         # A raw-data error names its file (inside the condition's folder); a reduction
         # failure is the condition's as a whole.
@@ -171,10 +153,10 @@ def reduce_condition_job(job: ConditionJob) -> ConditionOutcome:
         tap_names=[t.name for t in meta.taps],
         taps_xy_px=inputs.taps_xy_px,
         taps_p_pa=inputs.taps_p_pa,
-        calibration=job.calibration,
-        semi_axes_m=job.semi_axes_m,
+        calibration=shared.calibration,
+        semi_axes_m=shared.semi_axes_m,
     )
-    hashes = input_hashes([*job.shared_inputs, job.folder / "meta.toml", *meta.files], job.raw_dir)
+    hashes = input_hashes([*shared.shared_inputs, job.folder / "meta.toml", *meta.files], shared.raw_dir)
     ds.attrs.update(
         {
             **cf_global_attrs(
@@ -182,7 +164,7 @@ def reduce_condition_job(job: ConditionJob) -> ConditionOutcome:
                 "pressure-sensitive paint, ratio of registered wind-off and wind-on images, Stern-Volmer with A(T), B(T)",
                 "raw-format.md, interfaces.md of the rugby-tunnel pipeline; the paper's Sect. 3",
             ),
-            **provenance_attrs("psp", hashes, job.parameters.as_dict()),
+            **provenance_attrs("psp", hashes, shared.parameters.as_dict()),
         }
     )
     return ConditionOutcome(job.folder, dataset=ds)
