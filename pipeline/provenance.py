@@ -53,6 +53,11 @@ def provenance_attrs(stage: str, inputs: Mapping[str, str], parameters: Mapping)
     }
 
 
+def provenance_document(attrs: Mapping[str, str]) -> dict:
+    """:func:`provenance_attrs` for a JSON product: the JSON-valued entries decoded."""
+    return {k: (json.loads(v) if k in ("input_sha256", "parameters") else v) for k, v in attrs.items()}
+
+
 def cf_global_attrs(title: str, source: str, references: str) -> dict[str, str]:
     """The CF global attributes every NetCDF product carries."""
     return {

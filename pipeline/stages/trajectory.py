@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import sys
 import warnings
 from pathlib import Path
@@ -18,7 +17,7 @@ from ..io.figures import save_figure
 from ..io.kick import read_kick, read_kick_table
 from ..io.netcdf import read_dataset, write_dataset_atomic
 from ..io.text import write_json_atomic, write_text_atomic
-from ..provenance import cf_global_attrs, file_sha256, provenance_attrs
+from ..provenance import cf_global_attrs, file_sha256, provenance_attrs, provenance_document
 from ..tables import validate_coefficient_table
 from ..trajectory.aerodynamics import CoefficientLookup
 from ..trajectory.flight import FlightError, flight_dataset, flight_summary, simulate_flight
@@ -76,7 +75,7 @@ def run_trajectory(tables, kick_path, out_dir, *, plots=False, sweep=False, work
     report.products.append(write_dataset_atomic(ds, folder / f"{kick.name}.nc"))
     summary = flight_summary(result)
     prov = provenance_attrs("trajectory", hashes, {"kick": dataclasses.asdict(kick)})
-    summary["provenance"] = {k: (json.loads(v) if k in ("input_sha256", "parameters") else v) for k, v in prov.items()}
+    summary["provenance"] = provenance_document(prov)
     report.products.append(write_json_atomic(summary, folder / f"{kick.name}.json"))
     report.figures.update(
         {"hang_time_s": summary["hang_time_s"], "max_height_m": summary["max_height_m"], "lateral_deviation_m": summary["lateral_deviation_m"]}
@@ -211,7 +210,7 @@ def run_dispersion_stage(tables, kick_path, out_dir, *, samples=None, plots=True
     )
     folder = out_dir / "trajectory"
     report.products.append(write_dataset_atomic(ds, folder / f"{kick.name}_dispersion.nc"))
-    summary["provenance"] = {k: (json.loads(v) if k in ("input_sha256", "parameters") else v) for k, v in prov.items()}
+    summary["provenance"] = provenance_document(prov)
     report.products.append(write_json_atomic(summary, folder / f"{kick.name}_dispersion.json"))
     report.figures.update(
         {

@@ -94,6 +94,14 @@ class CoefficientLookup:
         """The tables of the given indices (for a block of kicks)."""
         return CoefficientLookup(self.alpha_deg, self.sigma_deg, np.ascontiguousarray(self.nodes[tables]), self.reference_area_m2, self.reference_length_m)
 
+    def with_and_without_side_force(self) -> CoefficientLookup:
+        """Two tables: the first of these as it is (index 0) and with C_Y set to zero (1)."""
+        no_side_force = self.nodes[:1].copy()
+        no_side_force[..., 2] = 0.0
+        return CoefficientLookup(
+            self.alpha_deg, self.sigma_deg, np.concatenate([self.nodes[:1], no_side_force]), self.reference_area_m2, self.reference_length_m
+        )
+
     def __call__(self, alpha_deg: float, sigma_deg: float, table: int = 0):
         """Coefficients ``(CD, CL, CY, CM)`` at any ``alpha`` in [0, 180], any ``sigma``. [deg]
 

@@ -23,7 +23,8 @@ import xarray as xr
 from ..config import KickConfig
 from .aerodynamics import CoefficientLookup
 from .batch import fly_kicks
-from .integrator import BatchOutcome, KickArrays, kick_arrays
+from .integrator import STATUS_MEANINGS, BatchOutcome, KickArrays, kick_arrays
+from .products import outcome_variables, status_attrs
 
 #: The drawn quantities: (kick-array column, [spread] field, component of a vector field).
 SPREAD_COLUMNS = (
@@ -224,36 +225,36 @@ def run_dispersion(
     zeros = np.zeros(n, dtype=int)
     both = np.arange(1, n + 1) if with_tables else zeros
     # One batch: every source together, the spread alone, the tables alone (and, with a
-    # calibration's modes, each point's random error alone and the calibration alone).
+    # calibration's modes, each point's random error alone and the calibration alone). A
+    # source that is the only one is not flown again: its flights are the total's.
     parts = [("total", kicks, both)]
     has_spread = not kick.spread.is_zero
-    if has_spread:
+    if has_spread and with_tables:
         parts.append(("spread", kicks, zeros))
-    if with_tables:
         parts.append(("tables", nominal_kick, both))
+    if with_tables:
         if modes is not None:
             parts.append(("random", nominal_kick, np.arange(n + 1, 2 * n + 1)))
             parts.append(("calibration", nominal_kick, np.arange(2 * n + 1, 3 * n + 1)))
-    batch = KickArrays(**{f: np.concatenate([getattr(p[1], f) for p in parts]) for f in KickArrays.__dataclass_fields__})
+    batch = KickArrays.concatenate(p[1] for p in parts)
     table_index = np.concatenate([p[2] for p in parts])
     outcome = fly_kicks(batch, grid, table=table_index, max_time_s=kick.simulation.max_time_s, workers=workers, scheduler=scheduler, progress=progress)
     pieces = {label: outcome.take(slice(k * n, (k + 1) * n)) for k, (label, _, _) in enumerate(parts)}
+    if has_spread and not with_tables:
+        pieces["spread"] = pieces["total"]
+    if with_tables and not has_spread:
+        pieces["tables"] = pieces["total"]
     spins = np.asarray(kick.sweep.spins_rev_s, dtype=float)
     m = int(settings.spin_study_samples)
     if spin_study and m > 0:
         study_rng = np.random.default_rng([seed, 1])
         z_spin = study_rng.standard_normal((m, len(SPREAD_COLUMNS)))
         study = [drawn_kicks(kick, z_spin, fixed={"spin_rev_s": s}) for s in spins]
-        study_kicks = KickArrays(**{f: np.concatenate([getattr(k, f) for k in study] * 2) for f in KickArrays.__dataclass_fields__})
-        pair = CoefficientLookup(
-            grid.alpha_deg,
-            grid.sigma_deg,
-            np.concatenate([grid.nodes[:1], _without_side_force(grid.nodes[:1])]),
-            grid.reference_area_m2,
-            grid.reference_length_m,
-        )
+        study_kicks = KickArrays.concatenate(study * 2)
         index = np.repeat([0, 1], spins.size * m)
-        flown = fly_kicks(study_kicks, pair, table=index, max_time_s=kick.simulation.max_time_s, workers=workers, scheduler=scheduler)
+        flown = fly_kicks(
+            study_kicks, grid.with_and_without_side_force(), table=index, max_time_s=kick.simulation.max_time_s, workers=workers, scheduler=scheduler
+        )
         lateral = np.where(flown.status == 0, flown.landing_y_m - study_kicks.y_m, np.nan)
         spin_lateral = lateral[: spins.size * m].reshape(spins.size, m)
         spin_no_cy = lateral[spins.size * m :].reshape(spins.size, m)
@@ -274,12 +275,6 @@ def run_dispersion(
         with_tables,
         float(error_scale),
     )
-
-
-def _without_side_force(nodes: np.ndarray) -> np.ndarray:
-    out = nodes.copy()
-    out[..., 2] = 0.0
-    return out
 
 
 def _variance(outcome: BatchOutcome | None) -> np.ndarray:
@@ -349,22 +344,8 @@ def dispersion_dataset(result: DispersionResult) -> xr.Dataset:
     for name, _, _ in SPREAD_COLUMNS:
         unit = next(u for suffix, u in units.items() if name.endswith(suffix))
         ds[name] = ("sample", getattr(result.kicks, name), {"long_name": f"drawn {name.rsplit('_', 1)[0].replace('_', ' ')}", "units": unit})
-    t = result.total
-    ds["hang_time_s"] = ("sample", t.hang_time_s, {"long_name": "time until the ball centre returns to Z_E = 0", "units": "s"})
-    ds["max_height_m"] = ("sample", t.max_height_m, {"long_name": "largest height of the ball centre", "units": "m"})
-    ds["landing_x_m"] = ("sample", t.landing_x_m, {"long_name": "X_E of the ball centre at landing", "units": "m"})
-    ds["landing_y_m"] = ("sample", t.landing_y_m, {"long_name": "Y_E of the ball centre at landing", "units": "m"})
-    ds["range_m"] = ("sample", t.landing_x_m - result.kicks.x_m, {"long_name": "X_E change from the kick point at landing", "units": "m"})
-    ds["lateral_deviation_m"] = ("sample", t.landing_y_m - result.kicks.y_m, {"long_name": "Y_E change from the kick point at landing", "units": "m"})
-    ds["status"] = (
-        "sample",
-        t.status,
-        {
-            "long_name": "outcome of the flight (0 landed)",
-            "flag_values": np.array([0, 1, 2, 3], dtype=np.int8),
-            "flag_meanings": "landed not_landed_in_time_limit starts_on_or_below_ground non_finite_state",
-        },
-    )
+    outcome_variables(ds, result.kicks, result.total, "sample")
+    ds["status"] = ("sample", result.total.status, status_attrs(STATUS_MEANINGS))
     for label, part in (
         ("kick_spread_alone", result.spread_only),
         ("tables_alone", result.tables_only),

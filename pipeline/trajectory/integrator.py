@@ -86,6 +86,12 @@ class KickArrays:
         """The kicks at ``index`` (an integer array or a slice)."""
         return KickArrays(**{name: getattr(self, name)[index] for name in self.__dataclass_fields__})
 
+    @staticmethod
+    def concatenate(parts) -> KickArrays:
+        """The kicks of ``parts``, one after another."""
+        parts = list(parts)
+        return KickArrays(**{name: np.concatenate([getattr(p, name) for p in parts]) for name in KickArrays.__dataclass_fields__})
+
 
 def kick_arrays(columns: dict, n: int, defaults) -> KickArrays:
     """``KickArrays`` from columns (``(n,)`` arrays), the rest from a :class:`KickConfig`."""

@@ -43,11 +43,13 @@ _INPUT_ATTRS = {
 _FLAG_NAMES = {0: "landed", 1: "not_landed_in_time_limit", 2: "starts_on_or_below_ground", 3: "non_finite_state", INVALID_ROW: "invalid_row"}
 
 
-def _flag_attrs() -> dict:
+def status_attrs(codes=tuple(_FLAG_NAMES)) -> dict:
+    """CF flag attributes of a ``status`` variable holding the outcome ``codes``."""
+    codes = sorted(codes)
     return {
         "long_name": "outcome of the flight",
-        "flag_values": np.array(sorted(_FLAG_NAMES), dtype=np.int8),
-        "flag_meanings": " ".join(_FLAG_NAMES[k] for k in sorted(_FLAG_NAMES)),
+        "flag_values": np.array(codes, dtype=np.int8),
+        "flag_meanings": " ".join(_FLAG_NAMES[k] for k in codes),
     }
 
 
@@ -73,7 +75,7 @@ def kick_table_dataset(names, kicks: KickArrays, outcome: BatchOutcome, status: 
     for column, (long_name, units) in _INPUT_ATTRS.items():
         ds[column] = ("kick", getattr(kicks, column), {"long_name": long_name, "units": units})
     outcome_variables(ds, kicks, outcome, "kick")
-    ds["status"] = ("kick", np.asarray(status, dtype=np.int8), _flag_attrs())
+    ds["status"] = ("kick", np.asarray(status, dtype=np.int8), status_attrs())
     return ds
 
 
@@ -118,12 +120,11 @@ def spin_sweep(kick: KickConfig, grid: CoefficientLookup, *, workers=None, sched
     spins, rolls = np.asarray(kick.sweep.spins_rev_s, dtype=float), np.asarray(kick.sweep.rolls_deg, dtype=float)
     shape = (spins.size, rolls.size)
     one = spin_sweep_arrays(kick, spins, rolls)
-    both = KickArrays(**{name: np.concatenate([getattr(one, name)] * 2) for name in KickArrays.__dataclass_fields__})
-    no_cy = grid.nodes.copy()
-    no_cy[..., 2] = 0.0
-    grids = CoefficientLookup(grid.alpha_deg, grid.sigma_deg, np.concatenate([grid.nodes[:1], no_cy[:1]]), grid.reference_area_m2, grid.reference_length_m)
+    both = KickArrays.concatenate([one, one])
     table = np.repeat(np.arange(2), one.n)
-    outcome = fly_kicks(both, grids, table=table, max_time_s=kick.simulation.max_time_s, workers=workers, scheduler=scheduler, progress=progress)
+    outcome = fly_kicks(
+        both, grid.with_and_without_side_force(), table=table, max_time_s=kick.simulation.max_time_s, workers=workers, scheduler=scheduler, progress=progress
+    )
     failures = [
         f"spin sweep: kick at spin {both.spin_rev_s[k]:g} rev/s, roll {both.roll_deg[k]:g} deg "
         f"({'as measured' if table[k] == 0 else 'C_Y = 0'}): {STATUS_MEANINGS[int(outcome.status[k])]}"
