@@ -12,6 +12,11 @@ imports count), and so does its floor:
   2 cores); the floor printed is the compiled kernel alone on the same kicks in one
   process, divided by the cores.
 
+Two context lines follow the table: the fixed cost of a process that imports what every
+stage's writer needs (numpy, h5py, xarray, netCDF4), which the read floors do not pay,
+and how much faster two local workers run a pure-numpy job than one on this machine (its
+parallel capacity, which bounds every stage's gain from ``--workers``).
+
 Peak memory is the largest resident set of the stage's main process (``wait4``); the
 workers of a local pool are processes of their own, each below it. The first repeat
 warms the page cache and numba's on-disk cache; the best of the repeats is printed.
@@ -41,6 +46,28 @@ for p in sorted(Path(sys.argv[1]).rglob('*.h5')):
         for k in f:
             if isinstance(f[k], h5py.Dataset):
                 n += f[k][()].size
+"""
+
+_IMPORTS = """
+import numpy, h5py, xarray, netCDF4
+"""
+
+_PARALLEL = """
+import time, numpy as np
+from pipeline.parallel import parallel_map
+def work(i):
+    x = np.random.default_rng(i).normal(size=200_000)
+    for _ in range(10):
+        x = np.sort(x)
+    return float(x[0])
+if __name__ == "__main__":
+    jobs = list(range(60))
+    times = {}
+    for workers in (1, 2, 1, 2):
+        start = time.perf_counter()
+        parallel_map(work, jobs, workers=workers)
+        times[workers] = min(times.get(workers, 1e9), time.perf_counter() - start)
+    print(times[1] / times[2])
 """
 
 _TIFF_FLOOR = """
@@ -128,9 +155,13 @@ def main():
         kernel = best([PY, "-c", _KERNEL_FLOOR, table, kicks], 1)
         kernel_s = float(kernel[2].strip().splitlines()[-1]) / cores
         rows.append((f"trajectory --kicks ({args.kicks} kicks)", stage, (kernel_s, kernel[1], ""), f"kernel alone / {cores} cores", "< 10 s"))
+        imports = best([PY, "-c", _IMPORTS], args.repeat)
+        speedup = float(timed([PY, "-c", _PARALLEL])[2].strip().splitlines()[-1])
     print(f"{'stage':<34} {'time':>8} {'peak':>9}   {'floor':>8} {'ratio':>6}  target  floor is")
     for name, (seconds, peak, _), (floor_s, _, _), what, target in rows:
         print(f"{name:<34} {seconds:7.2f}s {peak:7.0f}MB   {floor_s:7.2f}s {seconds / floor_s:5.1f}x  {target:<7} {what}")
+    print(f"fixed cost: a process importing numpy, h5py, xarray and netCDF4 (the writer) takes {imports[0]:.2f} s")
+    print(f"this machine: 2 local workers run a pure-numpy job {speedup:.2f}x faster than 1 ({cores} cores)")
 
 
 if __name__ == "__main__":

@@ -298,8 +298,32 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv=None) -> int:
+def _without_dask(args) -> None:
+    """Mark dask and distributed absent for a command process that will not use them.
+
+    xarray probes for dask whenever it builds or writes a Dataset, and a probe imports
+    ``dask.array`` (or ``distributed``, to ask for a client): about a second of every
+    stage's start-up (benchmarks/bench_stages.py), for in-memory Datasets that never use
+    dask. A command without ``--scheduler`` never does, so before xarray is imported the
+    two are marked missing (``None`` in ``sys.modules``: imports raise ImportError, which
+    xarray reads as "not installed"). Only for a whole process (:func:`run`), never for a
+    caller of :func:`main` that may use dask afterwards.
+    """
+    if getattr(args, "scheduler", None) or any(name in sys.modules for name in ("xarray", "dask", "distributed")):
+        return
+    for name in ("dask", "distributed"):
+        sys.modules[name] = None  # type: ignore[assignment]
+
+
+def main(argv=None, *, whole_process: bool = False) -> int:
+    """Run one command; returns the exit status.
+
+    ``whole_process`` (set by :func:`run`, the entry point) lets the command mark dask
+    absent when it will not use it (:func:`_without_dask`).
+    """
     args = build_parser().parse_args(argv)
+    if whole_process:
+        _without_dask(args)
     try:
         return args.func(args)
     except BrokenPipeError:  # the reader (e.g. `| head`) went away: not an error of ours
@@ -317,5 +341,10 @@ def main(argv=None) -> int:
         return 130
 
 
+def run() -> None:
+    """The entry point of ``python -m pipeline`` and ``rugby-pipeline``: a whole process."""
+    sys.exit(main(whole_process=True))
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

@@ -73,6 +73,25 @@ def moments_to_ball_centre(loads_tunnel, model_centre_m):
     return np.concatenate([f[..., :3], moments], axis=-1)
 
 
+def balance_to_ball_centre_matrix(rotation, model_centre_m):
+    """The linear map of :func:`balance_to_tunnel` then :func:`moments_to_ball_centre`.
+
+    Parameters
+    ----------
+    rotation : (3, 3) array_like
+        Balance-to-tunnel rotation (:func:`misalignment_rotation`).
+    model_centre_m : (3,) array_like
+        Balance moment centre -> ball centre, tunnel axes. [m]
+
+    Returns
+    -------
+    (6, 6) ndarray
+        ``T`` with ``tunnel = T @ balance`` for loads one component a row (or
+        ``balance @ T.T`` for one sample a row). [1, m]
+    """
+    return moments_to_ball_centre(balance_to_tunnel(np.eye(6), rotation), model_centre_m).T
+
+
 #: Signs and columns taking tunnel-axis loads (Fx, Fy, Fz, Mx, My, Mz) to (D, L, Y, M).
 _WIND_COLUMNS = np.array([0, 2, 1, 4])
 _WIND_SIGNS = np.array([1.0, -1.0, -1.0, -1.0])

@@ -44,7 +44,7 @@ from .reduce import (
     FLAG_SPIKES,
     FLAG_ZERO_EXTRAPOLATED,
     WindOffTare,
-    clean_outputs,
+    clean_output_rows,
     record_loads,
     wind_off_tare,
     wind_on_coefficients,
@@ -145,8 +145,9 @@ def same_attitude(a: BalanceLog, b: BalanceLog, *, tolerance_deg: float = 1e-3) 
     return abs(a.alpha_deg - b.alpha_deg) <= tolerance_deg and abs((a.sigma_deg - b.sigma_deg + 180) % 360 - 180) <= tolerance_deg
 
 
-def log_outputs(log: BalanceLog, parameters: ReductionParameters):
-    """A log's bridge outputs [mV/V] with spikes replaced, and the spike count.
+def log_output_rows(log: BalanceLog, parameters: ReductionParameters):
+    """A log's bridge outputs [mV/V], one bridge a row (6, n), with spikes replaced, and
+    the spike count.
 
     A counts log is converted first; an outputs log (``outputs_mv_v``) is used as it is.
     Either way the spike test runs in mV/V with one converter step as its noise floor, so
@@ -158,22 +159,25 @@ def log_outputs(log: BalanceLog, parameters: ReductionParameters):
         A sample at the A/D rail (counts at +-2**15, outputs at ``clip_mv_v``): rejected.
     """
     n_clipped = clipped_samples(log)
-    if log.signal == "counts":
-        outputs = counts_to_mvv(log.counts, adc_bits=log.adc_bits, adc_range_v=log.adc_range_v, gain=log.gain, excitation_v=log.excitation_v)
-    else:
-        outputs = log.outputs_mvv
     if n_clipped:
         raise RawDataError(log.path, f"{n_clipped} clipped samples (A/D at its rail); run rejected")
     if log.adc_bits and np.all(np.isfinite(log.gain)) and np.isfinite(log.adc_range_v) and np.isfinite(log.excitation_v):
         resolution = counts_to_mvv(np.ones(6), adc_bits=log.adc_bits, adc_range_v=log.adc_range_v, gain=log.gain, excitation_v=log.excitation_v)
     else:
         resolution = UNKNOWN_RESOLUTION_MVV
-    return clean_outputs(outputs, resolution_mvv=resolution, parameters=parameters)
+    if log.signal == "counts":
+        counts = np.asarray(log.counts)
+        rows = np.empty((counts.shape[1], counts.shape[0]))
+        np.multiply(counts.T, resolution[:, None], out=rows)  # counts_to_mvv: one converter step per count
+    else:
+        rows = np.array(np.asarray(log.outputs_mvv, dtype=float).T, order="C")
+    spikes = clean_output_rows(rows, resolution_mvv=resolution, parameters=parameters)
+    return rows, spikes
 
 
-def _loaded_record(log: BalanceLog, zero: ElectricalZero, calibration: BalanceCalibration, parameters: ReductionParameters):
-    outputs, spikes = log_outputs(log, parameters)
-    result = record_loads(outputs, zero.at(log.mid_time_s), calibration)
+def _loaded_record(log: BalanceLog, zero: ElectricalZero, calibration: BalanceCalibration, parameters: ReductionParameters, *, keep_samples=False):
+    rows, spikes = log_output_rows(log, parameters)
+    result = record_loads(rows, zero.at(log.mid_time_s), calibration, batch_count=parameters.batch_count, keep_samples=keep_samples)
     if not result.converged:
         raise RawDataError(
             log.path,
@@ -193,10 +197,10 @@ def reduce_zero(header: BalanceLog, parameters: ReductionParameters = ReductionP
     """The mean output of one no-load acquisition: the electrical zero at its time."""
     try:
         log = read_balance_log(header.path, header)
-        outputs, _ = log_outputs(log, parameters)
+        rows, _ = log_output_rows(log, parameters)
     except RawDataError as exc:
         return ZeroOutcome(None, str(exc))
-    return ZeroOutcome(outputs.mean(axis=0))
+    return ZeroOutcome(rows.mean(axis=1))
 
 
 @dataclass(frozen=True)
@@ -220,9 +224,9 @@ def reduce_tare(job: TareJob) -> TareOutcome:
     try:
         log = read_balance_log(job.header.path, job.header)
         result, _ = _loaded_record(log, job.zero, job.calibration, job.parameters)
-    except RawDataError as exc:
-        return TareOutcome(None, str(exc))
-    return TareOutcome(wind_off_tare(result.loads, batch_count=job.parameters.batch_count, regressors=result.regressors))
+    except (RawDataError, ValueError) as exc:
+        return TareOutcome(None, str(exc) if isinstance(exc, RawDataError) else f"{job.header.path}: {exc}; run rejected")
+    return TareOutcome(wind_off_tare(result))
 
 
 @dataclass(frozen=True)
@@ -280,14 +284,13 @@ def reduce_wind_on(job: WindOnJob) -> RunOutcome:
         if off is None or not same_attitude(off, header):
             raise RawDataError(header.path, f"its wind-off run {header.wind_off_run} is at another attitude; run rejected")
         log = read_balance_log(header.path, header)
-        result, spikes = _loaded_record(log, job.zero, job.calibration, job.parameters)
+        result, spikes = _loaded_record(log, job.zero, job.calibration, job.parameters, keep_samples=job.want_spectrum)
         on = wind_on_coefficients(
-            result.loads,
+            result,
             log.q_pa,
             job.tare,
             reference_area_m2=job.model.reference_area_m2,
             reference_length_m=job.model.reference_length_m,
-            batch_count=job.parameters.batch_count,
         )
     except (RawDataError, ValueError) as exc:
         message = str(exc) if isinstance(exc, RawDataError) else f"{header.path}: {exc}; run rejected"
@@ -311,7 +314,7 @@ def reduce_wind_on(job: WindOnJob) -> RunOutcome:
         record.flags |= FLAG_SPIKES
     if job.zero.extrapolated(log.mid_time_s):
         record.flags |= FLAG_ZERO_EXTRAPOLATED
-    spectrum = _spectrum(result.loads - job.tare.mean, log.sample_rate_hz, header.run_id) if job.want_spectrum else None
+    spectrum = _spectrum(result.samples - job.tare.mean, log.sample_rate_hz, header.run_id) if job.want_spectrum else None
     sensitivity = None
     if job.with_calibration_sensitivity and job.tare.regressors is not None:
         sensitivity = run_sensitivity(

@@ -60,7 +60,8 @@ def solve_balance_loads(outputs_mvv, c1, c2, *, max_iterations=50, tolerance=1e-
 
     The standard iteration ``F <- C1^-1 (r - C2 H(F))`` from ``F = C1^-1 r``, run on every
     sample at once until every component of every sample changes by less than
-    ``tolerance``.
+    ``tolerance`` (raw-format.md; :func:`solve_balance_load_rows` on the transposed
+    samples).
 
     Parameters
     ----------
@@ -81,33 +82,72 @@ def solve_balance_loads(outputs_mvv, c1, c2, *, max_iterations=50, tolerance=1e-
     """
     r = np.asarray(outputs_mvv, dtype=float)
     shape = r.shape
+    solution = solve_balance_load_rows(np.ascontiguousarray(r.reshape(-1, 6).T), c1, c2, max_iterations=max_iterations, tolerance=tolerance)
+    return LoadSolution(
+        loads=np.ascontiguousarray(solution.loads.T).reshape(shape),
+        iterations=solution.iterations,
+        converged=solution.converged.reshape(shape[:-1]),
+        last_change=solution.last_change,
+    )
+
+
+def solve_balance_load_rows(output_rows, c1, c2, *, max_iterations=50, tolerance=1e-9) -> LoadSolution:
+    """:func:`solve_balance_loads` on samples laid out one bridge a row.
+
+    With ``C1^-1`` applied once the iteration is ``F <- b - A H(F)``, ``b = C1^-1 r``,
+    ``A = C1^-1 C2``: per iteration 21 row products and one (6, 21) x (21, n) product.
+
+    Parameters
+    ----------
+    output_rows : (6, n) ndarray
+        Bridge outputs, zero removed, one bridge a row. [mV/V]
+    c1, c2, max_iterations, tolerance
+        As :func:`solve_balance_loads`.
+
+    Returns
+    -------
+    LoadSolution
+        ``loads`` (6, n), one component a row; ``converged`` (n,).
+    """
     c1_inv = np.linalg.inv(np.asarray(c1, dtype=float))
-    # On a (6, n) layout with C1^-1 applied once: F <- b - A H(F), b = C1^-1 r, A = C1^-1 C2.
-    # Each iteration is 21 row products and one (6, 21) x (21, n) product.
-    b_t = c1_inv @ r.reshape(-1, 6).T
+    b_t = c1_inv @ np.asarray(output_rows, dtype=float)
     a = c1_inv @ np.asarray(c2, dtype=float)
     loads = b_t
+    # Every buffer is made once: a fresh (6, n) array per operation costs more in page
+    # faults than the arithmetic (benchmarks/).
     products = np.empty((21, b_t.shape[1]))
-    step = np.zeros(b_t.shape[1])
+    updated = np.empty_like(b_t)
+    spare = np.empty_like(b_t)
+    difference = np.zeros_like(b_t)
     change = np.inf
     iterations = 0
-    rows = [(i, sum(6 - m for m in range(i))) for i in range(6)]  # row i's first product
     for iterations in range(1, max_iterations + 1):  # noqa: B007 - the count is reported after the loop
         with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported, not warned
-            for i, first in rows:
-                np.multiply(loads[i], loads[i:], out=products[first : first + 6 - i])
-            updated = b_t - a @ products
-            step = np.abs(updated - loads).max(axis=0)
-        loads = updated
-        change = float(step.max()) if step.size else 0.0
+            product_rows(loads, out=products)
+            np.matmul(a, products, out=updated)
+            np.subtract(b_t, updated, out=updated)
+            np.subtract(updated, loads, out=difference)
+            np.abs(difference, out=difference)
+        change = float(difference.max()) if difference.size else 0.0
+        loads, updated = updated, (spare if loads is b_t else loads)
         if not np.isfinite(change):
             break
         if change < tolerance:
             break
+    step = difference.max(axis=0) if difference.size else np.zeros(b_t.shape[1])
     converged = step < tolerance if np.isfinite(change) else np.zeros(b_t.shape[1], dtype=bool)
-    loads = np.ascontiguousarray(loads.T).reshape(shape)
-    converged = converged.reshape(shape[:-1])
     return LoadSolution(loads=loads, iterations=iterations, converged=converged, last_change=change)
+
+
+_ROW_STARTS = [(i, sum(6 - m for m in range(i))) for i in range(6)]  # row i's first product
+
+
+def product_rows(rows, *, out=None):
+    """:func:`load_products` of values laid out one component a row: (6, n) -> (21, n)."""
+    products = np.empty((21, rows.shape[1])) if out is None else out
+    for i, first in _ROW_STARTS:
+        np.multiply(rows[i], rows[i:], out=products[first : first + 6 - i])
+    return products
 
 
 def inverse_loads(outputs_mvv, k1, k2) -> np.ndarray:
@@ -130,15 +170,30 @@ def inverse_loads(outputs_mvv, k1, k2) -> np.ndarray:
     return r @ np.asarray(k1, dtype=float).T + load_products(r) @ np.asarray(k2, dtype=float).T
 
 
-def loads_from_outputs(outputs_mvv, calibration) -> LoadSolution:
-    """Loads in balance axes from outputs, by the calibration's own form.
+def loads_from_output_rows(output_rows, calibration) -> LoadSolution:
+    """Loads in balance axes (6, n) from outputs one bridge a row (6, n), by the
+    calibration's own form.
 
-    Forward: the AIAA iteration (:func:`solve_balance_loads`); inverse: one evaluation
-    (:func:`inverse_loads`, reported as converged after 1 iteration).
+    Forward: the AIAA iteration (:func:`solve_balance_load_rows`); inverse: one evaluation
+    of ``F = K1 r + K2 H(r)``, reported as converged after 1 iteration.
     """
     if calibration.form == "inverse":
-        loads = inverse_loads(outputs_mvv, calibration.k1, calibration.k2)
-        return LoadSolution(loads=loads, iterations=1, converged=np.isfinite(loads).all(axis=-1), last_change=0.0)
+        r = np.asarray(output_rows, dtype=float)
+        loads = np.asarray(calibration.k1, dtype=float) @ r + np.asarray(calibration.k2, dtype=float) @ product_rows(r)
+        return LoadSolution(loads=loads, iterations=1, converged=np.isfinite(loads).all(axis=0), last_change=0.0)
     if calibration.form != "forward":
         raise ValueError(f"a {calibration.form!r} calibration must be fitted before it gives loads")
-    return solve_balance_loads(outputs_mvv, calibration.c1, calibration.c2, max_iterations=calibration.max_iterations, tolerance=calibration.tolerance)
+    return solve_balance_load_rows(output_rows, calibration.c1, calibration.c2, max_iterations=calibration.max_iterations, tolerance=calibration.tolerance)
+
+
+def loads_from_outputs(outputs_mvv, calibration) -> LoadSolution:
+    """Loads (..., 6) in balance axes from outputs (..., 6), by the calibration's own form
+    (:func:`loads_from_output_rows` on the transposed samples)."""
+    r = np.asarray(outputs_mvv, dtype=float)
+    solution = loads_from_output_rows(np.ascontiguousarray(r.reshape(-1, 6).T), calibration)
+    return LoadSolution(
+        loads=np.ascontiguousarray(solution.loads.T).reshape(r.shape),
+        iterations=solution.iterations,
+        converged=solution.converged.reshape(r.shape[:-1]),
+        last_change=solution.last_change,
+    )

@@ -8,10 +8,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import BalanceCalibration, ReductionParameters
-from .axes import balance_to_tunnel, misalignment_rotation, moments_to_ball_centre, tunnel_to_wind_loads
-from .bridge import replace_spikes
-from .loads import loads_from_outputs
-from .statistics import batch_means_standard_error, ratio_mean_and_standard_error
+from .axes import balance_to_ball_centre_matrix, misalignment_rotation, tunnel_to_wind_loads
+from .bridge import despike_rows
+from .loads import loads_from_output_rows
+from .statistics import batch_means, ratio_standard_error, standard_error_from_batches
 from .uncertainty import mean_regressors
 
 #: Flag bits of a reduced run (CF ``flag_masks``).
@@ -27,12 +27,17 @@ COEFFICIENT_NAMES = ("CD", "CL", "CY", "CM")
 
 @dataclass(frozen=True)
 class RecordLoads:
-    """Loads of one acquisition after zero removal, inversion and axis transfer.
+    """One acquisition's loads after zero removal, inversion and axis transfer, as the
+    record averages the reduction needs (the samples themselves only when asked).
 
     Attributes
     ----------
-    loads : (n, 6) ndarray
-        ``Fx Fy Fz Mx My Mz`` on the ball in tunnel axes, moments about its centre. [N, N m]
+    mean : (6,) ndarray
+        Mean ``Fx Fy Fz Mx My Mz`` on the ball in tunnel axes, moments about its centre.
+        [N, N m]
+    batch_means : (m, 6) ndarray
+        The same for ``m`` equal consecutive batches of the record
+        (:func:`pipeline.balance.statistics.batch_means`). [N, N m]
     iterations : int
         Calibration iterations needed.
     converged : bool
@@ -44,49 +49,71 @@ class RecordLoads:
     regressors : (27,) ndarray
         The record's averaged calibration regressors ``[mean F, mean H(F)]``, balance axes
         (:func:`pipeline.balance.uncertainty.mean_regressors`).
+    samples : (n, 6) ndarray or None
+        Every sample's loads (tunnel axes, ball centre), if asked for. [N, N m]
     """
 
-    loads: np.ndarray
+    mean: np.ndarray
+    batch_means: np.ndarray
     iterations: int
     converged: bool
     last_change: float
     capacity_exceeded: bool
     regressors: np.ndarray
+    samples: np.ndarray | None = None
 
 
-def clean_outputs(outputs_mvv, *, resolution_mvv, parameters: ReductionParameters):
-    """Bridge outputs [mV/V] with single-sample spikes replaced; returns ``(outputs, n_spikes)``.
+def clean_output_rows(output_rows, *, resolution_mvv, parameters: ReductionParameters) -> int:
+    """Replace single-sample spikes in bridge outputs one bridge a row (6, n) [mV/V], in
+    place; returns the number replaced.
 
     ``resolution_mvv`` (scalar or (6,)) is one step of the converter in mV/V: the smallest
     noise level the spike test assumes, so a quantised, nearly constant record is not
     flagged at every step.
     """
-    cleaned, mask = replace_spikes(outputs_mvv, threshold=parameters.spike_threshold, window=parameters.spike_window, floor=resolution_mvv)
-    return cleaned, int(np.count_nonzero(mask))
+    channel, _ = despike_rows(output_rows, threshold=parameters.spike_threshold, window=parameters.spike_window, floor=resolution_mvv)
+    return int(channel.size)
 
 
-def record_loads(outputs_mvv, zero_mvv, calibration: BalanceCalibration) -> RecordLoads:
+def record_loads(output_rows, zero_mvv, calibration: BalanceCalibration, *, batch_count: int = 20, keep_samples: bool = False) -> RecordLoads:
     """Bridge outputs of a loaded record -> loads on the ball about its centre, tunnel axes.
+
+    The axis transfer is linear, so it is applied to the record's means and batch means,
+    not to every sample (the same numbers, to rounding).
 
     Parameters
     ----------
-    outputs_mvv : (n, 6) ndarray
-        Bridge outputs, spikes removed. [mV/V]
+    output_rows : (6, n) ndarray
+        Bridge outputs, spikes removed, one bridge a row. [mV/V]
     zero_mvv : (6,) ndarray
         Electrical zero at the record's time. [mV/V]
     calibration : BalanceCalibration
+    batch_count : int, keyword-only
+        Batches of :attr:`RecordLoads.batch_means`.
+    keep_samples : bool, keyword-only
+        Also return every sample's loads (for a spectrum).
+
+    Raises
+    ------
+    ValueError
+        Fewer samples than batches.
     """
-    solution = loads_from_outputs(np.asarray(outputs_mvv) - zero_mvv, calibration)
-    over = np.any(np.abs(solution.loads) > calibration.capacity)
+    rows = np.asarray(output_rows, dtype=float) - np.asarray(zero_mvv, dtype=float)[:, None]
+    solution = loads_from_output_rows(rows, calibration)
+    loads = solution.loads  # (6, n), balance axes
+    over = np.any(np.abs(loads).max(axis=1) > calibration.capacity) if loads.shape[1] else False
     rotation = misalignment_rotation(*np.radians(calibration.misalignment_deg))
-    tunnel = moments_to_ball_centre(balance_to_tunnel(solution.loads, rotation), calibration.model_centre_m)
+    transfer = balance_to_ball_centre_matrix(rotation, calibration.model_centre_m)
+    batches = batch_means(loads, batch_count=batch_count, axis=1)  # (m, 6)
     return RecordLoads(
-        loads=tunnel,
+        mean=transfer @ loads.mean(axis=1),
+        batch_means=batches @ transfer.T,
         iterations=solution.iterations,
         converged=bool(np.all(solution.converged)),
         last_change=solution.last_change,
         capacity_exceeded=bool(over),
-        regressors=mean_regressors(solution.loads),
+        regressors=mean_regressors(loads.T),
+        samples=(transfer @ loads).T if keep_samples else None,
     )
 
 
@@ -103,10 +130,9 @@ class WindOffTare:
     regressors: np.ndarray | None = None
 
 
-def wind_off_tare(loads, *, batch_count=20, regressors=None) -> WindOffTare:
-    """Mean and batch-means standard error of a wind-off record's loads (n, 6)."""
-    loads = np.asarray(loads, dtype=float)
-    return WindOffTare(loads.mean(axis=0), batch_means_standard_error(loads, batch_count=batch_count), regressors)
+def wind_off_tare(record: RecordLoads) -> WindOffTare:
+    """Mean and batch-means standard error of a wind-off record's loads."""
+    return WindOffTare(record.mean, standard_error_from_batches(record.batch_means), record.regressors)
 
 
 @dataclass(frozen=True)
@@ -130,18 +156,19 @@ class WindOnResult:
     q_pa: float
 
 
-def wind_on_coefficients(on_loads, q_pa, tare: WindOffTare, *, reference_area_m2, reference_length_m, batch_count=20) -> WindOnResult:
+def wind_on_coefficients(on: RecordLoads, q_pa, tare: WindOffTare, *, reference_area_m2, reference_length_m) -> WindOnResult:
     """Wind-on minus wind-off, and coefficients with standard errors.
 
     Each coefficient is a ratio of means (load over ``q S`` or ``q S l`` of the same record)
-    whose error comes from batch means of the linearised record, so the autocorrelation of
+    whose error comes from batch means of the linearised record
+    (:func:`pipeline.balance.statistics.ratio_standard_error`), so the autocorrelation of
     turbulence, shedding and the mount mode is accounted for; the tare's own error is added
     in quadrature.
 
     Parameters
     ----------
-    on_loads : (n, 6) ndarray
-        Wind-on loads about the ball centre, tunnel axes. [N, N m]
+    on : RecordLoads
+        The wind-on record's loads about the ball centre, tunnel axes.
     q_pa : (n,) ndarray
         Dynamic pressure on the same clock. [Pa]
     tare : WindOffTare
@@ -149,19 +176,21 @@ def wind_on_coefficients(on_loads, q_pa, tare: WindOffTare, *, reference_area_m2
     reference_area_m2, reference_length_m : float
         ``S`` [m^2] and ``l`` [m].
     """
-    aero = np.asarray(on_loads, dtype=float) - tare.mean
     q = np.asarray(q_pa, dtype=float)
     q_mean = float(q.mean())
     if not q_mean > 0:
         raise ValueError("wind-on record with no dynamic pressure")
+    q_batches = batch_means(q, batch_count=on.batch_means.shape[0])
     reference = reference_area_m2 * np.array([1, 1, 1, reference_length_m, reference_length_m, reference_length_m])
-    ratio, ratio_se = ratio_mean_and_standard_error(aero / reference, q, batch_count=batch_count)
+    aero_mean = on.mean - tare.mean
+    aero_batches = on.batch_means - tare.mean
+    ratio, ratio_se = ratio_standard_error(aero_mean / reference, aero_batches / reference, q_mean, q_batches)
     ratio_se = np.hypot(ratio_se, tare.standard_error / reference / q_mean)
-    loads_se = np.hypot(batch_means_standard_error(aero, batch_count=batch_count), tare.standard_error)
+    loads_se = np.hypot(standard_error_from_batches(aero_batches), tare.standard_error)
     coefficients = tunnel_to_wind_loads(ratio)
     coefficients_se = np.abs(tunnel_to_wind_loads(ratio_se))
     return WindOnResult(
-        loads=aero.mean(axis=0),
+        loads=aero_mean,
         loads_standard_error=loads_se,
         coefficients=coefficients,
         coefficients_standard_error=coefficients_se,

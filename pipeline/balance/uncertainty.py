@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .axes import balance_to_tunnel, misalignment_rotation, moments_to_ball_centre, tunnel_to_wind_loads
+from .axes import balance_to_ball_centre_matrix, misalignment_rotation, tunnel_to_wind_loads
 
 N_TERMS = 27  # per bridge: 6 linear, 21 second-order
 N_PARAMETERS = 6 * N_TERMS
@@ -55,7 +55,7 @@ def load_sensitivity(regressors: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> 
 def coefficient_map(calibration, *, q_pa: float, reference_area_m2: float, reference_length_m: float) -> np.ndarray:
     """The linear map from balance-axis aerodynamic loads to ``CD CL CY CM`` (4, 6)."""
     rotation = misalignment_rotation(*np.radians(calibration.misalignment_deg))
-    tunnel = moments_to_ball_centre(balance_to_tunnel(np.eye(6), rotation), calibration.model_centre_m)  # row i: image of e_i
+    tunnel = balance_to_ball_centre_matrix(rotation, calibration.model_centre_m).T  # row i: image of e_i
     reference = reference_area_m2 * np.array([1, 1, 1, reference_length_m, reference_length_m, reference_length_m])
     return (tunnel_to_wind_loads(tunnel / reference) / q_pa).T
 

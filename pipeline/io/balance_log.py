@@ -96,8 +96,27 @@ def _parse_time(text: str, path) -> float:
     return stamp.timestamp()
 
 
+class _Unreadable:
+    """An attribute h5py could not read (its value, wherever it is asked for)."""
+
+    def __repr__(self):
+        return "<unreadable>"
+
+
+def _attributes(handle: h5py.File) -> dict:
+    """Every attribute of a log, read once: each h5py access reads the file again (about
+    50 us an attribute, the larger part of the header pass)."""
+    values = {}
+    for name in handle.attrs:
+        try:
+            values[name] = handle.attrs[name]
+        except (OSError, TypeError, ValueError):
+            values[name] = _Unreadable()
+    return values
+
+
 def _header(handle: h5py.File, path: Path) -> BalanceLog:
-    attrs = handle.attrs
+    attrs = _attributes(handle)
     fmt = _text(attrs.get("format", ""))
     if fmt != BALANCE_LOG_FORMAT:
         raise RawDataError(path, f"format attribute is {fmt!r}, expected {BALANCE_LOG_FORMAT!r}")
@@ -172,10 +191,13 @@ def _header(handle: h5py.File, path: Path) -> BalanceLog:
             raise RawDataError(path, "wind_on run without a 'wind_off_run' attribute")
         wind_off_run = _text(attrs["wind_off_run"]).strip()
     signal_name = "counts" if has_counts else "outputs_mv_v"
+    datasets = []
     for name in (signal_name, "q_pa"):
-        if name not in handle or not isinstance(handle[name], h5py.Dataset):
+        found = handle.get(name)
+        if not isinstance(found, h5py.Dataset):
             raise RawDataError(path, f"missing dataset '{name}'")
-    counts_ds, q_ds = handle[signal_name], handle["q_pa"]
+        datasets.append(found)
+    counts_ds, q_ds = datasets
     if has_counts and counts_ds.dtype != np.int16:
         raise RawDataError(path, f"counts dtype is {counts_ds.dtype}, expected int16")
     if has_outputs and counts_ds.dtype != np.float64:

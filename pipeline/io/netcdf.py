@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-from contextlib import contextmanager
 from pathlib import Path
 
 import xarray as xr
@@ -20,34 +18,9 @@ def write_dataset_atomic(dataset: xr.Dataset, path) -> Path:
     path = Path(path)
     # CF 2.5.1: coordinate variables carry no _FillValue (they never hold missing values).
     encoding = {name: {"_FillValue": None} for name in dataset.coords if dataset[name].dtype.kind in "fiu"}
-    with atomic_path(path) as tmp, _without_distributed_probe():
+    with atomic_path(path) as tmp:
         dataset.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
     return path
-
-
-@contextmanager
-def _without_distributed_probe():
-    """Keep ``to_netcdf`` from importing ``distributed`` just to ask for a scheduler.
-
-    xarray's writer asks dask which scheduler is active, and dask answers by importing
-    ``distributed`` to look for a client: about half a second of every stage's start-up
-    (benchmarks/bench_stages.py), for in-memory Datasets that use no dask at all. While
-    ``distributed`` is not imported yet, it is marked missing for the duration of the write
-    (the probe then answers "no distributed client", which is true); once anything has
-    imported it (a ``--scheduler`` run), nothing is changed.
-    """
-    names = ("distributed", "dask.distributed")
-    if any(name in sys.modules for name in names):
-        yield
-        return
-    for name in names:
-        sys.modules[name] = None
-    try:
-        yield
-    finally:
-        for name in names:
-            if name in sys.modules and sys.modules[name] is None:
-                del sys.modules[name]
 
 
 def read_dataset(path) -> xr.Dataset:

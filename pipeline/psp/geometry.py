@@ -34,7 +34,7 @@ def pixel_rays(pixels_xy, camera_matrix, distortion=None):
     dist = np.zeros(5) if distortion is None else np.asarray(distortion, dtype=float)
     normalised = cv2.undistortPoints(pts, camera_matrix, dist).reshape(-1, 2)
     rays = np.column_stack([normalised, np.ones(len(normalised))])
-    return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+    return rays / _norms(rays)
 
 
 def intersect_ellipsoid(pixels_xy, pose: Pose, camera_matrix, semi_axes_m, distortion=None):
@@ -74,11 +74,40 @@ def intersect_ellipsoid(pixels_xy, pose: Pose, camera_matrix, semi_axes_m, disto
     points = origin_b + t[:, None] * dirs_b
     points[~hit] = np.nan
     normals = points / a**2
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    normals /= _norms(normals)
     to_camera = origin_b - points
-    to_camera /= np.linalg.norm(to_camera, axis=1, keepdims=True)
-    cos_view = np.sum(normals * to_camera, axis=1)
+    to_camera /= _norms(to_camera)
+    cos_view = np.einsum("ij,ij->i", normals, to_camera)
     return points, cos_view
+
+
+def _norms(vectors):
+    """Euclidean norms (n, 1) of vectors (n, 3): ``np.linalg.norm`` without its overhead."""
+    return np.sqrt(np.einsum("ij,ij->i", vectors, vectors))[:, None]
+
+
+def silhouette_box(pose: Pose, camera_matrix, semi_axes_m, image_shape, distortion=None, *, margin_px=8):
+    """The pixel rectangle that holds the model's image: ``(row0, row1, col0, col1)``
+    (half-open), or the whole image when the camera is not clear of the model's box.
+
+    The ellipsoid lies inside its bounding box, and the image of a box in front of a pinhole
+    camera is the convex hull of its eight projected corners; ``margin_px`` (plus 2 % of
+    the image) covers the bending of its edges by lens distortion. Ray casting then skips
+    the pixels that cannot see the model (most of the image).
+    """
+    h, w = image_shape
+    a = np.asarray(semi_axes_m, dtype=float)
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float) * a
+    depth = (corners @ pose.rotation.T + np.asarray(pose.tvec_m, dtype=float))[:, 2]
+    if not np.all(depth > 0):
+        return 0, h, 0, w
+    corner_px = project_points(corners, pose, camera_matrix, distortion)
+    if not np.all(np.isfinite(corner_px)):
+        return 0, h, 0, w
+    pad = margin_px + 0.02 * max(h, w)
+    col0, row0 = np.floor(corner_px.min(axis=0) - pad).astype(int)
+    col1, row1 = np.ceil(corner_px.max(axis=0) + pad).astype(int) + 1
+    return int(max(0, row0)), int(min(h, max(0, row1))), int(max(0, col0)), int(min(w, max(0, col1)))
 
 
 def ellipsoid_normals(points_body_m, semi_axes_m):

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .geometry import Pose, intersect_ellipsoid, project_points
+from .geometry import Pose, intersect_ellipsoid, project_points, silhouette_box
 
 
 @dataclass(frozen=True)
@@ -34,7 +34,14 @@ def register_wind_on(on_image, pose_off: Pose, pose_on: Pose, camera_matrix, dis
     h, w = on_image.shape
     yy, xx = np.mgrid[0:h, 0:w]
     pixels = np.column_stack([xx.ravel(), yy.ravel()]).astype(float)
-    points, cos_view = intersect_ellipsoid(pixels, pose_off, camera_matrix, semi_axes_m, distortion)
+    # Rays only from the pixels that can see the model (silhouette_box); the rest miss.
+    row0, row1, col0, col1 = silhouette_box(pose_off, camera_matrix, semi_axes_m, (h, w), distortion)
+    inside = np.zeros((h, w), dtype=bool)
+    inside[row0:row1, col0:col1] = True
+    inside = inside.ravel()
+    points = np.full((h * w, 3), np.nan)
+    cos_view = np.full(h * w, np.nan)
+    points[inside], cos_view[inside] = intersect_ellipsoid(pixels[inside], pose_off, camera_matrix, semi_axes_m, distortion)
     hit = np.isfinite(points[:, 0])
     target = np.full((h * w, 2), np.nan)
     target[hit] = project_points(points[hit], pose_on, camera_matrix, distortion)

@@ -5,7 +5,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.psp.geometry import Pose, intersect_ellipsoid, project_points
+from pipeline.psp.geometry import Pose, intersect_ellipsoid, project_points, silhouette_box
 from pipeline.psp.markers import match_markers
 
 K = np.array([[1400.0, 0, 320.0], [0, 1400.0, 256.0], [0, 0, 1]])
@@ -44,3 +44,30 @@ def test_match_markers_finds_a_common_shift(dx, dy):
     assert len(pairs) == len(projected)
     assert np.all(order[pairs[:, 0]] == pairs[:, 1])
     np.testing.assert_allclose(shift, [dx, dy], atol=1.0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.floats(-np.pi, np.pi),
+    st.floats(-1.2, 1.2),
+    st.floats(-np.pi, np.pi),
+    st.floats(0.12, 0.6),
+    st.floats(-0.03, 0.03),
+    st.floats(-0.03, 0.03),
+    st.floats(-0.3, 0.3),
+)
+def test_every_pixel_that_sees_the_model_is_inside_its_silhouette_box(a, b, c, distance, x, y, k1):
+    # The registration casts rays only inside silhouette_box: no pixel outside may hit,
+    # whatever the pose and the lens distortion (k1 barrel or pincushion).
+    rvec = cv2.Rodrigues(cv2.Rodrigues(np.array([a, 0.0, 0.0]))[0] @ cv2.Rodrigues(np.array([0.0, b, c]))[0])[0].ravel()
+    pose = Pose(rvec, np.array([x, y, distance]))
+    distortion = np.array([k1, 0.0, 0.0, 0.0, 0.0])
+    h, w = 128, 160
+    small_k = np.array([[280.0, 0, 80.0], [0, 280.0, 64.0], [0, 0, 1]])
+    yy, xx = np.mgrid[0:h, 0:w]
+    points, _ = intersect_ellipsoid(np.column_stack([xx.ravel(), yy.ravel()]).astype(float), pose, small_k, AXES, distortion)
+    hit = np.isfinite(points[:, 0]).reshape(h, w)
+    row0, row1, col0, col1 = silhouette_box(pose, small_k, AXES, (h, w), distortion)
+    inside = np.zeros((h, w), dtype=bool)
+    inside[row0:row1, col0:col1] = True
+    assert not np.any(hit & ~inside)
