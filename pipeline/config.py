@@ -732,8 +732,8 @@ def kick_table_from_rows(header, rows, where) -> KickTable:
                 break
             columns[key][k] = value
         if reason is None:
-            i_l = columns.get("inertia_longitudinal_kg_m2", np.full(n, BallProperties.inertia_longitudinal_kg_m2))[k]
-            i_t = columns.get("inertia_transverse_kg_m2", np.full(n, BallProperties.inertia_transverse_kg_m2))[k]
+            i_l = columns["inertia_longitudinal_kg_m2"][k] if "inertia_longitudinal_kg_m2" in columns else BallProperties.inertia_longitudinal_kg_m2
+            i_t = columns["inertia_transverse_kg_m2"][k] if "inertia_transverse_kg_m2" in columns else BallProperties.inertia_transverse_kg_m2
             if i_l > 2 * i_t:
                 reason = "inertias violate the triangle inequality (I_L > 2 I_T)"
         if reason is not None:

@@ -4,18 +4,51 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from collections.abc import Iterable, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 
 from . import __version__
 
+#: Digests kept while :func:`hashes_remembered` is active, by file identity.
+_REMEMBERED: dict | None = None
+
+
+@contextmanager
+def hashes_remembered():
+    """Within: each file is hashed once, and again only if its identity changes (device,
+    inode, size, modification time in ns).
+
+    One stage's run hashes its inputs for its key (is it fresh?) and again for its
+    products' provenance: 320 MB of sha256 for the demo's PSP images. The memory lasts
+    for the one run only, so a file changed between two runs of a long-lived process
+    (``watch``) is always read again.
+    """
+    global _REMEMBERED
+    outer = _REMEMBERED
+    if outer is None:
+        _REMEMBERED = {}
+    try:
+        yield
+    finally:
+        _REMEMBERED = outer
+
 
 def file_sha256(path) -> str:
-    """SHA-256 of a file's bytes, as hex."""
+    """SHA-256 of a file's bytes, as hex (remembered under :func:`hashes_remembered`)."""
+    identity = None
+    if _REMEMBERED is not None:
+        stat = os.stat(path)
+        identity = (os.fspath(path), stat.st_dev, stat.st_ino, stat.st_size, stat.st_mtime_ns)
+        if identity in _REMEMBERED:
+            return _REMEMBERED[identity]
     digest = hashlib.sha256()
     with open(path, "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
+    if identity is not None and _REMEMBERED is not None:
+        _REMEMBERED[identity] = digest.hexdigest()
     return digest.hexdigest()
 
 

@@ -193,7 +193,7 @@ def update(
         )
     if conditions and condition_key != state.reduced_conditions:
         new = [c for c, _ in condition_key if state.reduced_conditions is None or c not in dict(state.reduced_conditions)]
-        outcome = execute(psp_spec(raw_dir, out_dir, plots=plots, conditions=conditions, cache=cache), out_dir)
+        outcome = execute(psp_spec(raw_dir, out_dir, plots=plots, conditions=conditions, cache=cache, workers=1), out_dir)  # no fork: see tables
         _print_new(state, outcome.failures, emit_problem)
         state.reduced_conditions = condition_key
         state.arrived[:0] = [(_utc(), f"psp/conditions/{c.name}") for c in reversed(new)]

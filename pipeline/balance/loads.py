@@ -112,12 +112,13 @@ def solve_balance_load_rows(output_rows, c1, c2, *, max_iterations=50, tolerance
     c1_inv = np.linalg.inv(np.asarray(c1, dtype=float))
     b_t = c1_inv @ np.asarray(output_rows, dtype=float)
     a = c1_inv @ np.asarray(c2, dtype=float)
-    loads = b_t
+    loads = _linearised_start(b_t, a, max_iterations=max_iterations)
+    if loads is b_t:
+        loads = b_t.copy()
     # Every buffer is made once: a fresh (6, n) array per operation costs more in page
     # faults than the arithmetic (benchmarks/).
     products = np.empty((21, b_t.shape[1]))
     updated = np.empty_like(b_t)
-    spare = np.empty_like(b_t)
     difference = np.zeros_like(b_t)
     change = np.inf
     iterations = 0
@@ -129,7 +130,7 @@ def solve_balance_load_rows(output_rows, c1, c2, *, max_iterations=50, tolerance
             np.subtract(updated, loads, out=difference)
             np.abs(difference, out=difference)
         change = float(difference.max()) if difference.size else 0.0
-        loads, updated = updated, (spare if loads is b_t else loads)
+        loads, updated = updated, loads
         if not np.isfinite(change):
             break
         if change < tolerance:
@@ -137,6 +138,41 @@ def solve_balance_load_rows(output_rows, c1, c2, *, max_iterations=50, tolerance
     step = difference.max(axis=0) if difference.size else np.zeros(b_t.shape[1])
     converged = step < tolerance if np.isfinite(change) else np.zeros(b_t.shape[1], dtype=bool)
     return LoadSolution(loads=loads, iterations=iterations, converged=converged, last_change=change)
+
+
+def _linearised_start(b_t, a, *, max_iterations):
+    """A first guess for ``F = b - A H(F)``: the fixed point at the record's mean ``b``,
+    plus the linearised response to each sample's departure from it.
+
+    ``F0 = Fm + (I + A dH/dF(Fm))^-1 (b - mean b)``: wrong only by terms of second order in
+    a sample's departure from the mean, so the iteration from it needs about one step
+    fewer than from ``b`` (a record's samples scatter little about their mean). ``b``
+    itself when the mean does not converge or the record is empty.
+    """
+    if b_t.shape[1] == 0:
+        return b_t
+    mean_b = b_t.mean(axis=1)
+    mean_f = mean_b.copy()
+    with np.errstate(over="ignore", invalid="ignore"):
+        for _ in range(max_iterations):
+            updated = mean_b - a @ product_rows(mean_f[:, None])[:, 0]
+            if not np.all(np.isfinite(updated)):
+                return b_t
+            converged = np.max(np.abs(updated - mean_f)) <= 1e-15 * max(1.0, np.max(np.abs(updated)))
+            mean_f = updated
+            if converged:
+                break
+        slope = np.zeros((21, 6))  # dH/dF at the mean loads
+        rows = np.arange(21)
+        slope[rows, _I] += mean_f[_J]
+        slope[rows, _J] += mean_f[_I]
+        try:
+            response = np.linalg.inv(np.eye(6) + a @ slope)
+        except np.linalg.LinAlgError:
+            return b_t
+        start = response @ (b_t - mean_b[:, None])
+        start += mean_f[:, None]
+    return start if np.all(np.isfinite(start)) else b_t
 
 
 _ROW_STARTS = [(i, sum(6 - m for m in range(i))) for i in range(6)]  # row i's first product

@@ -32,25 +32,31 @@ def register_wind_on(on_image, pose_off: Pose, pose_on: Pose, camera_matrix, dis
     through the wind-on pose and the wind-on image is interpolated there (bicubic: the seam channels and paint pattern are only a few pixels wide).
     """
     h, w = on_image.shape
-    yy, xx = np.mgrid[0:h, 0:w]
-    pixels = np.column_stack([xx.ravel(), yy.ravel()]).astype(float)
     # Rays only from the pixels that can see the model (silhouette_box); the rest miss.
     row0, row1, col0, col1 = silhouette_box(pose_off, camera_matrix, semi_axes_m, (h, w), distortion)
-    inside = np.zeros((h, w), dtype=bool)
-    inside[row0:row1, col0:col1] = True
-    inside = inside.ravel()
-    points = np.full((h * w, 3), np.nan)
-    cos_view = np.full(h * w, np.nan)
-    points[inside], cos_view[inside] = intersect_ellipsoid(pixels[inside], pose_off, camera_matrix, semi_axes_m, distortion)
-    hit = np.isfinite(points[:, 0])
-    target = np.full((h * w, 2), np.nan)
-    target[hit] = project_points(points[hit], pose_on, camera_matrix, distortion)
-    map_x = np.where(hit, target[:, 0], -1).reshape(h, w).astype(np.float32)
-    map_y = np.where(hit, target[:, 1], -1).reshape(h, w).astype(np.float32)
+    box = (slice(row0, row1), slice(col0, col1))
+    yy, xx = np.mgrid[box]
+    pixels = np.column_stack([xx.ravel(), yy.ravel()]).astype(float)
+    points_box, cos_box = intersect_ellipsoid(pixels, pose_off, camera_matrix, semi_axes_m, distortion)
+    hit_box = np.isfinite(points_box[:, 0])
+    target = np.full((len(pixels), 2), np.nan)
+    target[hit_box] = project_points(points_box[hit_box], pose_on, camera_matrix, distortion)
+    shape_box = (row1 - row0, col1 - col0)
+    points = np.full((h, w, 3), np.nan)
+    points[box] = points_box.reshape(*shape_box, 3)
+    cos_view = np.full((h, w), np.nan)
+    cos_view[box] = cos_box.reshape(shape_box)
+    hit = np.zeros((h, w), dtype=bool)
+    hit[box] = hit_box.reshape(shape_box)
+    map_x = np.full((h, w), -1.0, dtype=np.float32)
+    map_y = np.full((h, w), -1.0, dtype=np.float32)
+    map_x[box] = np.where(hit_box, target[:, 0], -1).reshape(shape_box)
+    map_y[box] = np.where(hit_box, target[:, 1], -1).reshape(shape_box)
     registered = cv2.remap(np.asarray(on_image, dtype=np.float32), map_x, map_y, cv2.INTER_CUBIC, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
-    registered = np.where(hit.reshape(h, w), registered.astype(np.float64), np.nan)
-    displacement = (target - pixels).reshape(h, w, 2)
-    return Registration(registered, points.reshape(h, w, 3), cos_view.reshape(h, w), displacement)
+    registered = np.where(hit, registered.astype(np.float64), np.nan)
+    displacement = np.full((h, w, 2), np.nan)
+    displacement[box] = (target - pixels).reshape(*shape_box, 2)
+    return Registration(registered, points, cos_view, displacement)
 
 
 def registration_residuals(on_px, off_px, pose_on: Pose, pose_off: Pose, camera_matrix, distortion, semi_axes_m):

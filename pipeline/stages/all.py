@@ -17,6 +17,7 @@ from pathlib import Path
 from ..config import CalibrationFitParameters, PspParameters, ReductionParameters
 from ..errors import OutputBusyError, PipelineError, ProductWriteError
 from ..io import find_balance_logs
+from ..provenance import hashes_remembered
 from .report import StageReport
 from .state import fresh_record, read_state, record_failure, record_stage, stage_key
 
@@ -167,18 +168,21 @@ def qa_spec(raw_dir, out_dir) -> StageSpec:
 def execute(spec: StageSpec, out_dir, *, force=True) -> StageOutcome:
     """Run one stage (or skip it when fresh and not ``force``) and keep its record."""
     start = time.perf_counter()
-    key = stage_key(spec.stage, spec.inputs, spec.parameters)
-    entry = None if force else fresh_record(out_dir, spec.stage, key)
-    if entry is not None:
-        return StageOutcome(spec.stage, "skipped (unchanged)", 0.0, entry.get("figures", {}), entry.get("failures", []), wrote=len(entry.get("products", {})))
-    try:
-        report: StageReport = spec.run()
-    except (ProductWriteError, OutputBusyError):
-        raise
-    except PipelineError as exc:
-        record_failure(out_dir, spec.stage, [str(exc)])
-        return StageOutcome(spec.stage, "failed", time.perf_counter() - start, failures=[str(exc)])
-    record_stage(out_dir, spec.stage, key, report.products, report.figures, report.failures)
+    with hashes_remembered():  # the key and the products' provenance hash the same inputs
+        key = stage_key(spec.stage, spec.inputs, spec.parameters)
+        entry = None if force else fresh_record(out_dir, spec.stage, key)
+        if entry is not None:
+            return StageOutcome(
+                spec.stage, "skipped (unchanged)", 0.0, entry.get("figures", {}), entry.get("failures", []), wrote=len(entry.get("products", {}))
+            )
+        try:
+            report: StageReport = spec.run()
+        except (ProductWriteError, OutputBusyError):
+            raise
+        except PipelineError as exc:
+            record_failure(out_dir, spec.stage, [str(exc)])
+            return StageOutcome(spec.stage, "failed", time.perf_counter() - start, failures=[str(exc)])
+        record_stage(out_dir, spec.stage, key, report.products, report.figures, report.failures)
     return StageOutcome(spec.stage, "ran", time.perf_counter() - start, report.figures, report.failures, wrote=len(report.products))
 
 

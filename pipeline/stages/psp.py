@@ -51,9 +51,9 @@ def run_psp(
         keys[folder] = key
         jobs.append(setup.job(folder))
     progress = lambda it, total=None: tqdm(it, total=total, disable=None, file=sys.stderr, leave=False, desc="PSP conditions", unit="condition")  # noqa: E731
-    # One condition per job; serial unless asked (a condition's images fill the memory
-    # bandwidth, and workers=None means every core).
-    for outcome in parallel_map(reduce_condition_job, jobs, workers=workers or 1, scheduler=scheduler, min_jobs=2, chunksize=1, progress=progress):
+    # One condition per job, on every core unless asked (2 workers: 2.2-2.5 s instead of
+    # 2.7 s on the demo's 7 conditions, benchmarks/bench_stages.py).
+    for outcome in parallel_map(reduce_condition_job, jobs, workers=workers, scheduler=scheduler, min_jobs=2, chunksize=1, progress=progress):
         if outcome.failure is not None:
             report.fail(outcome.failure)
             continue

@@ -27,6 +27,13 @@ def interval(grid, x):
     lo, hi = 0, grid.shape[0] - 2
     if x <= grid[0]:
         return 0
+    # A uniform grid's interval is where the spacing puts it: tried first, checked (a NaN
+    # or infinite x falls through to the search).
+    step = (x - grid[0]) / (grid[1] - grid[0])
+    if step < hi + 1.0:
+        guess = int(step)
+        if grid[guess] <= x and (guess == hi or x < grid[guess + 1]):
+            return guess
     while lo < hi:
         mid = (lo + hi + 1) // 2
         if grid[mid] <= x:
@@ -43,7 +50,8 @@ def coefficients(nodes, table, alpha_grid, sigma_grid, alpha_deg, sigma_deg, out
     a, s = alpha_deg, sigma_deg
     if a > 90.0:  # the half-turn symmetry of conventions.md
         a, s, sign = 180.0 - a, -s, -1.0
-    s = s % 360.0
+    if not 0.0 <= s < 360.0:
+        s = s % 360.0
     if s < sigma_grid[0]:
         s += 360.0
     i = interval(alpha_grid, a)
@@ -75,20 +83,26 @@ def aero_loads(ur, vr, wr, rho, nodes, table, alpha_grid, sigma_grid, area, leng
         return
     vc = math.sqrt(vr * vr + wr * wr)
     alpha = math.atan2(vc, ur) / RAD
-    sigma = math.atan2(vr, wr) / RAD % 360.0
+    sigma = math.atan2(vr, wr) / RAD
+    if sigma < 0.0:
+        sigma += 360.0
     coefficients(nodes, table, alpha_grid, sigma_grid, alpha, sigma, out, 8)
     qs = 0.5 * rho * speed * speed * area
-    drag, lift, side = out[8] * qs, out[9] * qs, out[10] * qs
+    inv_speed = 1.0 / speed
+    drag, lift, side = out[8] * qs * inv_speed, out[9] * qs, out[10] * qs
     moment = out[11] * qs * length
-    out[0] = -drag * ur / speed + lift * vc / speed
+    out[0] = -drag * ur + lift * vc * inv_speed
     if vc > 1e-12 * speed:
-        out[1] = -drag * vr / speed - lift * ur * vr / (vc * speed) + side * wr / vc
-        out[2] = -drag * wr / speed - lift * ur * wr / (vc * speed) - side * vr / vc
-        out[4] = moment * wr / vc
-        out[5] = -moment * vr / vc
+        inv_vc = 1.0 / vc
+        lift_t = lift * ur * inv_vc * inv_speed
+        side_t = side * inv_vc
+        out[1] = -drag * vr - lift_t * vr + side_t * wr
+        out[2] = -drag * wr - lift_t * wr - side_t * vr
+        out[4] = moment * wr * inv_vc
+        out[5] = -moment * vr * inv_vc
     else:  # along the axis: lift, side-force and moment axes are undefined (and nil by symmetry)
-        out[1] = -drag * vr / speed
-        out[2] = -drag * wr / speed
+        out[1] = -drag * vr
+        out[2] = -drag * wr
         out[4] = 0.0
         out[5] = 0.0
     out[6] = alpha

@@ -42,8 +42,28 @@ def test_second_order_terms_matter():
     linear = outputs @ np.linalg.inv(RIG.c1).T
     assert np.max(np.abs(linear - loads)) > 1e-3
     solution = solve_balance_loads(outputs, RIG.c1, RIG.c2)
-    assert solution.iterations > 2
     np.testing.assert_allclose(solution.loads, loads, atol=1e-8)
+
+
+def test_a_record_starts_from_its_linearised_mean():
+    # Samples scattered about a mean load: the iteration starts from the mean's fixed point
+    # plus the linear response to each sample's departure, which saves iterations over the
+    # textbook start F = C1^-1 r and reaches the same loads.
+    rng = np.random.default_rng(20261215)
+    loads = np.array([40.0, -30.0, 50.0, 2.0, -2.5, 1.5]) + rng.normal(0, [2, 2, 2, 0.1, 0.1, 0.1], (4000, 6))
+    outputs = calibration_outputs(loads, RIG.c1, RIG.c2)
+    solution = solve_balance_loads(outputs, RIG.c1, RIG.c2, tolerance=1e-10)
+    np.testing.assert_allclose(solution.loads, loads, atol=1e-8)
+    b = outputs @ np.linalg.inv(RIG.c1).T
+    a = np.linalg.inv(RIG.c1) @ RIG.c2
+    f, textbook = b, 0
+    while True:
+        textbook += 1
+        updated = b - load_products(f) @ a.T
+        change, f = np.max(np.abs(updated - f)), updated
+        if change < 1e-10:
+            break
+    assert solution.iterations < textbook
 
 
 def test_non_convergence_is_reported():

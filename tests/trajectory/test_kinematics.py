@@ -54,3 +54,24 @@ def test_paper_misprint_would_be_wrong():
     printed_xi = s(phi) * c(theta) * c(psi) + c(phi) * s(theta) * s(psi)
     q = euler_to_quaternion(psi, theta, phi)
     assert not np.isclose(printed_xi, q[1])
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.integers(2, 40),
+    st.booleans(),
+    st.floats(-100.0, 500.0, allow_nan=False),
+    st.integers(0, 2**31),
+)
+def test_grid_interval_is_the_bracketing_cell(n, uniform, x, seed):
+    # kernel.interval tries the uniform-spacing guess first; it must give the bisection's
+    # answer on any increasing grid (clipped at both ends), uniform or not.
+    from pipeline.trajectory.kernel import interval
+
+    rng = np.random.default_rng(seed)
+    grid = np.linspace(0.0, 360.0, n) if uniform else np.cumsum(rng.uniform(0.5, 30.0, n))
+    expected = int(np.clip(np.searchsorted(grid, x, side="right") - 1, 0, n - 2))
+    assert interval(grid, x) == expected
+    for node in grid:  # on a grid line: the cell above it (the last cell at the end)
+        assert interval(grid, float(node)) == int(np.clip(np.searchsorted(grid, node, side="right") - 1, 0, n - 2))
+    assert interval(grid, float("nan")) == 0
