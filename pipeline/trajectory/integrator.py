@@ -9,9 +9,15 @@ right-hand side instead of 30 (benchmarks/bench_trajectory.py). The ground conta
 apex are found inside their step by cubic Hermite interpolation of the position (both
 ends' derivatives are stages already computed), at the accuracy of the steps.
 
-The bilinear table makes the right-hand side only piecewise smooth; the step control
-shortens the steps where a flight crosses a grid line, which is why an adaptive pair and
-not a fixed step is used (a fixed 4 ms RK4 step missed the 1e-4 s target on fast spins).
+The bilinear table makes the right-hand side only piecewise smooth: its slope jumps on
+every grid line, and a spinning punt crosses 200-450 of them in a flight. A step that
+straddles one carries an error the embedded estimate sees late (about one rejected step a
+crossing) and makes the accuracy erratic. So each step is cut to end just past the next
+grid line the angles are heading for (predicted from their rate over the last step), and
+the step after it returns to the size the error control had chosen: the same accuracy at
+a looser tolerance, about a quarter fewer evaluations (DEFAULT_TOLERANCE).
+A fixed step is no alternative: a fixed 4 ms RK4 step missed the 1e-4 s target on fast
+spins.
 
 Each kick may carry its own table (the dispersion's perturbed tables): the nodes are a
 ``(n_tables, n_alpha, n_sigma + 1, 4)`` array and every kick names its table.
@@ -26,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from .aerodynamics import CoefficientLookup
-from .kernel import RAD, rhs
+from .kernel import RAD, interval, rhs
 
 #: Outcome codes of a batch flight (``status`` of the ``--kicks`` product).
 LANDED = 0
@@ -41,11 +47,13 @@ STATUS_MEANINGS = {
 }
 
 #: Default tolerance of the batch step control (relative and absolute, as solve_ivp's).
-#: On 80 varied kicks (spin 0.1-5 rev/s, cross winds) on the demo table the largest errors
-#: against an rtol 1e-11 reference were 2.3e-5 s in hang time and 0.55 mm in landing point;
-#: at 1e-7 one kick missed 1e-4 s (the table's grid lines make the error erratic), for 6 %
-#: fewer evaluations. tests/trajectory/test_integrator.py checks a sample.
-DEFAULT_TOLERANCE = 5e-8
+#: On four sets of 1000-1500 varied kicks (speed 25 +- 3 m/s, elevation 30-80 deg, spin
+#: 0.1-5 rev/s, any roll and pitch, cross winds) on the demo table the largest errors
+#: against a 1e-12 reference were 3.5e-5 s in hang time and 0.52 mm in landing point
+#: (targets 1e-4 s and 3 mm); at 2e-7 one set reached 6.5e-5 s. The kernel before the
+#: grid-line cuts needed 5e-8 for 5.3e-5 s, at about 1.3x the cost.
+#: tests/trajectory/test_integrator.py checks a sample.
+DEFAULT_TOLERANCE = 1.5e-7
 #: The first step tried; the control adapts it at once. [s]
 FIRST_STEP_S = 0.01
 
@@ -275,6 +283,46 @@ def _root_in_step(y0, y1, d0, d1, h, slope):
     return s
 
 
+#: A step cut at a grid line ends this many times the predicted time to it: just past it,
+#: so the next step starts in the new cell (1.02-2 tried; 1.1 was the best trade of
+#: evaluations against error).
+LAND_PAST = 1.1
+#: No step is cut shorter than this (a crossing predicted closer is stepped over). [s]
+SHORTEST_CUT_S = 1e-6
+
+
+@njit(cache=True, error_model="numpy")
+def _table_coordinates(alpha, sigma):
+    """Where an attitude reads the table: ``(alpha, sigma, mirrored)`` [deg], with the
+    half-turn symmetry of conventions.md for ``alpha > 90``."""
+    if alpha > 90.0:
+        return 180.0 - alpha, (-sigma) % 360.0, True
+    return alpha, sigma, False
+
+
+@njit(cache=True, error_model="numpy")
+def _time_to_grid_line(a, s, a_prev, s_prev, h_last, alpha_grid, sigma_grid):
+    """Time [s] until table coordinates ``(a, s)`` [deg], moving at the rate they moved over
+    the last step (from ``(a_prev, s_prev)`` in ``h_last`` s), reach a grid line (inf when
+    they do not move towards one)."""
+    tau = math.inf
+    rate_a = (a - a_prev) / h_last
+    ds = (s - s_prev + 180.0) % 360.0 - 180.0
+    rate_s = ds / h_last
+    i = interval(alpha_grid, a)
+    if rate_a > 0.0 and a < alpha_grid[i + 1]:
+        tau = min(tau, (alpha_grid[i + 1] - a) / rate_a)
+    elif rate_a < 0.0 and a > alpha_grid[i]:
+        tau = min(tau, (alpha_grid[i] - a) / rate_a)
+    ss = s if s >= sigma_grid[0] else s + 360.0
+    j = interval(sigma_grid, ss)
+    if rate_s > 0.0 and ss < sigma_grid[j + 1]:
+        tau = min(tau, (sigma_grid[j + 1] - ss) / rate_s)
+    elif rate_s < 0.0 and ss > sigma_grid[j]:
+        tau = min(tau, (sigma_grid[j] - ss) / rate_s)
+    return tau
+
+
 @njit(cache=True, error_model="numpy")
 def _fly_kernel(y0, params, tables, nodes, alpha_grid, sigma_grid, area, length, rtol, atol, first_step, max_time, out):
     """Integrate every kick (rows of ``y0``) with Dormand-Prince 5(4) and step control.
@@ -305,8 +353,20 @@ def _fly_kernel(y0, params, tables, nodes, alpha_grid, sigma_grid, area, length,
         rhs(y, k[0], p, nodes, table, alpha_grid, sigma_grid, area, length, aero)
         t = 0.0
         h = first_step
+        # Table coordinates at the step's start and at the previous one's (aero[6:8] holds
+        # the angles of the last right-hand side evaluated at an accepted state).
+        a_prev, s_prev, mirror_prev, have_prev, h_last = 0.0, 0.0, False, False, 1.0
+        a_now, s_now, mirror_now = _table_coordinates(aero[6], aero[7])
         while t < max_time:
             h = min(h, max_time - t)
+            h_free = h
+            cut = False
+            # End just past the next grid line rather than straddle it (module docstring).
+            if have_prev and mirror_prev == mirror_now:
+                reach = _time_to_grid_line(a_now, s_now, a_prev, s_prev, h_last, alpha_grid, sigma_grid) * LAND_PAST
+                if SHORTEST_CUT_S < reach < h:
+                    h = reach
+                    cut = True
             for i in range(1, 6):
                 for m in range(13):
                     acc = 0.0
@@ -355,7 +415,11 @@ def _fly_kernel(y0, params, tables, nodes, alpha_grid, sigma_grid, area, length,
             t += h
             y[:] = y_new
             k[0, :] = k[6]
+            a_prev, s_prev, mirror_prev, have_prev, h_last = a_now, s_now, mirror_now, True, h
+            a_now, s_now, mirror_now = _table_coordinates(aero[6], aero[7])
             h *= 10.0 if error == 0.0 else min(10.0, 0.9 * error**-0.2)
+            if cut and h < h_free:  # a step cut at a grid line: back to the step the control chose
+                h = h_free
         if out[kick, 5] != 0.0:
             out[kick, 1] = np.nan
             out[kick, 2] = np.nan
