@@ -27,6 +27,16 @@ def load_products(loads):
     return f[..., _I] * f[..., _J]
 
 
+def product_slope(loads) -> np.ndarray:
+    """``dH/dF`` (21, 6) at loads (6,): the derivative of :func:`load_products`."""
+    f = np.asarray(loads, dtype=float)
+    slope = np.zeros((21, 6))
+    rows = np.arange(21)
+    slope[rows, _I] += f[_J]
+    slope[rows, _J] += f[_I]
+    return slope
+
+
 def calibration_outputs(loads, c1, c2):
     """Forward model ``r = C1 F + C2 H(F)``: bridge outputs [mV/V] of loads [N, N m]."""
     f = np.asarray(loads, dtype=float)
@@ -58,10 +68,10 @@ class LoadSolution:
 def solve_balance_loads(outputs_mvv, c1, c2, *, max_iterations=50, tolerance=1e-9):
     """Invert the AIAA R-091 forward model ``r = C1 F + C2 H(F)``.
 
-    The standard iteration ``F <- C1^-1 (r - C2 H(F))`` from ``F = C1^-1 r``, run on every
-    sample at once until every component of every sample changes by less than
-    ``tolerance`` (raw-format.md; :func:`solve_balance_load_rows` on the transposed
-    samples).
+    The standard iteration ``F <- C1^-1 (r - C2 H(F))``, run on every sample at once until
+    every component of every sample changes by less than ``tolerance`` (raw-format.md),
+    from the record's linearised mean rather than ``F = C1^-1 r`` (one iteration fewer;
+    :func:`solve_balance_load_rows` on the transposed samples).
 
     Parameters
     ----------
@@ -162,12 +172,8 @@ def _linearised_start(b_t, a, *, max_iterations):
             mean_f = updated
             if converged:
                 break
-        slope = np.zeros((21, 6))  # dH/dF at the mean loads
-        rows = np.arange(21)
-        slope[rows, _I] += mean_f[_J]
-        slope[rows, _J] += mean_f[_I]
         try:
-            response = np.linalg.inv(np.eye(6) + a @ slope)
+            response = np.linalg.inv(np.eye(6) + a @ product_slope(mean_f))
         except np.linalg.LinAlgError:
             return b_t
         start = response @ (b_t - mean_b[:, None])

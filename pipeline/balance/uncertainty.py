@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from .axes import balance_to_ball_centre_matrix, misalignment_rotation, tunnel_to_wind_loads
+from .loads import product_slope
 
 N_TERMS = 27  # per bridge: 6 linear, 21 second-order
 N_PARAMETERS = 6 * N_TERMS
@@ -40,12 +41,7 @@ def mean_regressors(balance_loads: np.ndarray) -> np.ndarray:
 
 def load_sensitivity(regressors: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
     """``d(mean F) / d theta`` (6, 162), balance axes, at a record's averaged regressors."""
-    f = regressors[:6]
-    dh = np.zeros((21, 6))  # d(F_i F_j) / dF_m at the mean loads
-    rows = np.arange(21)
-    dh[rows, _I] += f[_J]
-    dh[rows, _J] += f[_I]
-    jacobian = np.asarray(c1, dtype=float) + np.asarray(c2, dtype=float) @ dh
+    jacobian = np.asarray(c1, dtype=float) + np.asarray(c2, dtype=float) @ product_slope(regressors[:6])  # at the mean loads
     e = np.zeros((6, N_PARAMETERS))
     for k in range(6):
         e[k, k * N_TERMS : (k + 1) * N_TERMS] = regressors

@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from .aerodynamics import CoefficientLookup
-from .kernel import RAD, interval, rhs
+from .kernel import RAD, interval, rhs, table_coordinates
 
 #: Outcome codes of a batch flight (``status`` of the ``--kicks`` product).
 LANDED = 0
@@ -292,15 +292,6 @@ SHORTEST_CUT_S = 1e-6
 
 
 @njit(cache=True, error_model="numpy")
-def _table_coordinates(alpha, sigma):
-    """Where an attitude reads the table: ``(alpha, sigma, mirrored)`` [deg], with the
-    half-turn symmetry of conventions.md for ``alpha > 90``."""
-    if alpha > 90.0:
-        return 180.0 - alpha, (-sigma) % 360.0, True
-    return alpha, sigma, False
-
-
-@njit(cache=True, error_model="numpy")
 def _time_to_grid_line(a, s, a_prev, s_prev, h_last, alpha_grid, sigma_grid):
     """Time [s] until table coordinates ``(a, s)`` [deg], moving at the rate they moved over
     the last step (from ``(a_prev, s_prev)`` in ``h_last`` s), reach a grid line (inf when
@@ -355,14 +346,14 @@ def _fly_kernel(y0, params, tables, nodes, alpha_grid, sigma_grid, area, length,
         h = first_step
         # Table coordinates at the step's start and at the previous one's (aero[6:8] holds
         # the angles of the last right-hand side evaluated at an accepted state).
-        a_prev, s_prev, mirror_prev, have_prev, h_last = 0.0, 0.0, False, False, 1.0
-        a_now, s_now, mirror_now = _table_coordinates(aero[6], aero[7])
+        a_prev, s_prev, sign_prev, have_prev, h_last = 0.0, 0.0, 1.0, False, 1.0
+        a_now, s_now, sign_now = table_coordinates(aero[6], aero[7])
         while t < max_time:
             h = min(h, max_time - t)
             h_free = h
             cut = False
             # End just past the next grid line rather than straddle it (module docstring).
-            if have_prev and mirror_prev == mirror_now:
+            if have_prev and sign_prev == sign_now:
                 reach = _time_to_grid_line(a_now, s_now, a_prev, s_prev, h_last, alpha_grid, sigma_grid) * LAND_PAST
                 if SHORTEST_CUT_S < reach < h:
                     h = reach
@@ -415,8 +406,8 @@ def _fly_kernel(y0, params, tables, nodes, alpha_grid, sigma_grid, area, length,
             t += h
             y[:] = y_new
             k[0, :] = k[6]
-            a_prev, s_prev, mirror_prev, have_prev, h_last = a_now, s_now, mirror_now, True, h
-            a_now, s_now, mirror_now = _table_coordinates(aero[6], aero[7])
+            a_prev, s_prev, sign_prev, have_prev, h_last = a_now, s_now, sign_now, True, h
+            a_now, s_now, sign_now = table_coordinates(aero[6], aero[7])
             h *= 10.0 if error == 0.0 else min(10.0, 0.9 * error**-0.2)
             if cut and h < h_free:  # a step cut at a grid line: back to the step the control chose
                 h = h_free

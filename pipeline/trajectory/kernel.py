@@ -44,14 +44,23 @@ def interval(grid, x):
 
 
 @njit(cache=True, error_model="numpy")
+def table_coordinates(alpha_deg, sigma_deg):
+    """Where an attitude reads the table: ``(alpha, sigma, sign)``, sigma in [0, 360).
+
+    Beyond 90 deg the half-turn symmetry of conventions.md: ``(180 - alpha, -sigma)``, with
+    ``CL, CY, CM`` changing sign (``sign`` -1).
+    """
+    if alpha_deg > 90.0:
+        return 180.0 - alpha_deg, (-sigma_deg) % 360.0, -1.0
+    if 0.0 <= sigma_deg < 360.0:
+        return alpha_deg, sigma_deg, 1.0
+    return alpha_deg, sigma_deg % 360.0, 1.0
+
+
+@njit(cache=True, error_model="numpy")
 def coefficients(nodes, table, alpha_grid, sigma_grid, alpha_deg, sigma_deg, out, first=0):
     """Bilinear ``CD, CL, CY, CM`` into ``out[first:first + 4]`` (as :class:`CoefficientLookup`)."""
-    sign = 1.0
-    a, s = alpha_deg, sigma_deg
-    if a > 90.0:  # the half-turn symmetry of conventions.md
-        a, s, sign = 180.0 - a, -s, -1.0
-    if not 0.0 <= s < 360.0:
-        s = s % 360.0
+    a, s, sign = table_coordinates(alpha_deg, sigma_deg)
     if s < sigma_grid[0]:
         s += 360.0
     i = interval(alpha_grid, a)
