@@ -90,13 +90,18 @@ def solve_balance_loads(outputs_mvv, c1, c2, *, max_iterations=50, tolerance=1e-
     -------
     LoadSolution
     """
+    return _on_samples(outputs_mvv, lambda rows: solve_balance_load_rows(rows, c1, c2, max_iterations=max_iterations, tolerance=tolerance))
+
+
+def _on_samples(outputs_mvv, solve_rows) -> LoadSolution:
+    """``solve_rows`` (on (6, n) rows) applied to samples (..., 6), its solution laid out
+    like them."""
     r = np.asarray(outputs_mvv, dtype=float)
-    shape = r.shape
-    solution = solve_balance_load_rows(np.ascontiguousarray(r.reshape(-1, 6).T), c1, c2, max_iterations=max_iterations, tolerance=tolerance)
+    solution = solve_rows(np.ascontiguousarray(r.reshape(-1, 6).T))
     return LoadSolution(
-        loads=np.ascontiguousarray(solution.loads.T).reshape(shape),
+        loads=np.ascontiguousarray(solution.loads.T).reshape(r.shape),
         iterations=solution.iterations,
-        converged=solution.converged.reshape(shape[:-1]),
+        converged=solution.converged.reshape(r.shape[:-1]),
         last_change=solution.last_change,
     )
 
@@ -231,11 +236,4 @@ def loads_from_output_rows(output_rows, calibration) -> LoadSolution:
 def loads_from_outputs(outputs_mvv, calibration) -> LoadSolution:
     """Loads (..., 6) in balance axes from outputs (..., 6), by the calibration's own form
     (:func:`loads_from_output_rows` on the transposed samples)."""
-    r = np.asarray(outputs_mvv, dtype=float)
-    solution = loads_from_output_rows(np.ascontiguousarray(r.reshape(-1, 6).T), calibration)
-    return LoadSolution(
-        loads=np.ascontiguousarray(solution.loads.T).reshape(r.shape),
-        iterations=solution.iterations,
-        converged=solution.converged.reshape(r.shape[:-1]),
-        last_change=solution.last_change,
-    )
+    return _on_samples(outputs_mvv, lambda rows: loads_from_output_rows(rows, calibration))
